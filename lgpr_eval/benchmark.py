@@ -15,6 +15,7 @@ number, config and seed.
 from __future__ import annotations
 
 import argparse
+import json
 import time
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -182,11 +183,59 @@ def _chance(m: Frames, tol_frames: int, tol_m: float) -> dict:
     return out
 
 
+def seed_key(config: BenchmarkConfig, seed: int) -> str:
+    """Hash of what one seed's results depend on: the config less the seed list, and the code.
+
+    The package version stands for the code, so results of another release are
+    never reused.
+    """
+    import hashlib
+    import importlib.metadata
+
+    from lgpr_sim.atomic_io import canonical_json
+
+    try:
+        version = importlib.metadata.version("lgpr-sim")
+    except importlib.metadata.PackageNotFoundError:  # pragma: no cover - source tree
+        version = "unknown"
+    spec = {**config_to_dict(config), "world_seeds": None, "seed": seed, "version": version}
+    return hashlib.sha256(canonical_json(spec)).hexdigest()[:16]
+
+
+def _load_seed(path: Path) -> dict[str, Any] | None:
+    """One finished seed's results, or None where the file is missing or unreadable."""
+    try:
+        data = json.loads(path.read_text())
+    except (OSError, ValueError):
+        return None
+    if not isinstance(data, dict) or not {"per_seed", "runs"} <= set(data):
+        return None
+    return data
+
+
 def run_benchmark(
-    config: BenchmarkConfig, cache: RunCache, *, progress: bool = True
+    config: BenchmarkConfig,
+    cache: RunCache,
+    *,
+    progress: bool = True,
+    seed_store: str | Path | None = None,
+    on_seed: Any = None,
 ) -> dict[str, Any]:
-    """Every method on every challenge, protocol and world seed (JSON-ready)."""
+    """Every method on every challenge, protocol and world seed (JSON-ready).
+
+    Parameters
+    ----------
+    seed_store : path, optional
+        Folder where each finished seed's results are written at once
+        (``seed_<n>_<key>.json``, atomically). A seed whose file is there, for the
+        same config and package version (:func:`seed_key`), is read instead of
+        run again, so an interrupted benchmark resumes; an unreadable file is
+        run again.
+    on_seed : callable, optional
+        Called with the results so far after every seed (to write partial tables).
+    """
     from lgpr_common.progress import progress_bar
+    from lgpr_sim.atomic_io import write_atomic
 
     methods = method_table(config.descriptors, config.dl)
     if config.methods:
@@ -199,13 +248,26 @@ def run_benchmark(
     bar = progress_bar(
         progress=progress, default="benchmark", overall=True, total=total, unit="method"
     )
+    store = Path(seed_store) if seed_store is not None else None
+    per_seed_total = total // len(config.world_seeds)
     for seed in config.world_seeds:
+        saved_path = store / f"seed_{seed}_{seed_key(config, seed)}.json" if store else None
+        saved = _load_seed(saved_path) if saved_path is not None else None
+        if saved is not None:
+            out["seeds"][str(seed)] = saved["per_seed"]
+            out["runs"].update(saved["runs"])
+            bar.update(per_seed_total)
+            if on_seed is not None:
+                on_seed(out)
+            continue
         specs = run_specs(config, seed)
         runs = {}
+        seed_runs: dict[str, Any] = {}
         for name, spec in specs.items():
             bar.set_description(f"seed {seed}: simulating {name}", refresh=False)
             runs[name] = cache.run(spec, progress=progress)
-            out["runs"][f"{seed}/{name}"] = {**spec.describe(), "scans": runs[name].n_scans}
+            seed_runs[f"{seed}/{name}"] = {**spec.describe(), "scans": runs[name].n_scans}
+        out["runs"].update(seed_runs)
         per_seed: dict[str, Any] = {}
         for pname in config.protocols:
             protocol = PROTOCOLS[pname]
@@ -242,6 +304,13 @@ def run_benchmark(
             per_seed[pname] = entry
         per_seed["kidnapped"] = kidnapped(config, runs, seed, progress=progress)
         out["seeds"][str(seed)] = per_seed
+        if saved_path is not None:
+            saved_path.parent.mkdir(parents=True, exist_ok=True)
+            record = {"per_seed": per_seed, "runs": seed_runs}
+            text = json.dumps(record, default=float, sort_keys=True)
+            write_atomic(saved_path, text.encode())
+        if on_seed is not None:
+            on_seed(out)
     bar.close()
     return out
 
@@ -313,7 +382,15 @@ def cmd_benchmark(args: argparse.Namespace) -> int:
     out = Path(args.out)
     cache = RunCache(args.cache if args.cache else out / "runs_cache", keep_in_memory=False)
     t0 = time.perf_counter()
-    results = run_benchmark(config, cache, progress=not args.no_progress)
+
+    def partial(results: dict[str, Any]) -> None:
+        """Tables of the seeds finished so far, so an interrupted run keeps them."""
+        if len(results["seeds"]) < len(config.world_seeds):
+            write_benchmark({**results, "partial": True}, out)
+
+    results = run_benchmark(
+        config, cache, progress=not args.no_progress, seed_store=out / "seeds", on_seed=partial
+    )
     results["wall_s"] = time.perf_counter() - t0
     paths = write_benchmark(results, out)
     print(paths["table_a_text"])

@@ -39,8 +39,13 @@ def _header(results: Results, protocol: str) -> list[str]:
     spacing = _agg([e["map_frame_spacing_m"] for e in entries])[0]
     tol = _agg([e["tolerance_frames_m"] for e in entries])[0]
     n = _agg([e["map_frames"] for e in entries])[0]
+    done = ""
+    if results.get("partial"):
+        wanted = ", ".join(str(x) for x in results["config"]["world_seeds"])
+        done = f"PARTIAL: only the seeds finished so far (of {wanted}). "
     return [
-        f"Protocol: {entries[0]['protocol']}. Map frames {n:.0f}, frame spacing {spacing:.2f} m, "
+        f"{done}Protocol: {entries[0]['protocol']}. Map frames {n:.0f}, "
+        f"frame spacing {spacing:.2f} m, "
         f"so the tolerance is +-{tol:.2f} m. Metric columns: within "
         f"{entries[0]['tolerance_m']:g} m of the true position. "
         f"World seeds {', '.join(_seeds(results))}: mean (min-max).",

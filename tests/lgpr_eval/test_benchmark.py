@@ -6,7 +6,7 @@ import json
 
 import pytest
 
-from lgpr_eval.benchmark import CHALLENGES, BenchmarkConfig, run_benchmark
+from lgpr_eval.benchmark import CHALLENGES, BenchmarkConfig, run_benchmark, seed_key
 from lgpr_eval.runcache import RunCache
 from lgpr_eval.tables import write_benchmark
 
@@ -55,3 +55,31 @@ def test_outputs_are_written(results, tmp_path) -> None:
     assert data["runs"]["0/map"]["run_seed"] != data["runs"]["0/rainy"]["run_seed"]
     kid = data["seeds"]["0"]["kidnapped"]["localizers"]
     assert set(kid) == {"sequence", "SeqSLAM", "PF 1D", "PF 2D"}
+
+
+def test_each_seed_is_stored_and_a_rerun_resumes_from_it(tmp_path) -> None:
+    """A finished seed is written at once; a rerun reads it instead of running it again."""
+    from dataclasses import replace
+
+    small = replace(TINY, protocols=("paper",), methods=("raw single",), lengths=(5,))
+    seen: list[int] = []
+    first = run_benchmark(
+        small, RunCache(), progress=False, seed_store=tmp_path,
+        on_seed=lambda r: seen.append(len(r["seeds"])),
+    )  # fmt: skip
+    stored = list(tmp_path.glob("seed_0_*.json"))
+    assert len(stored) == 1 and seen == [1]
+
+    class NoRuns(RunCache):
+        def run(self, spec: object, **kwargs: object) -> None:
+            raise AssertionError("a stored seed was simulated again")
+
+    again = run_benchmark(small, NoRuns(), progress=False, seed_store=tmp_path)
+    assert json.dumps(again, sort_keys=True, default=float) == json.dumps(
+        first, sort_keys=True, default=float
+    )
+    # Another config or seed has another key; a damaged file is run again.
+    assert seed_key(small, 0) != seed_key(replace(small, dl=5), 0) != seed_key(small, 1)
+    stored[0].write_text("{ truncated")
+    with pytest.raises(AssertionError, match="simulated again"):
+        run_benchmark(small, NoRuns(), progress=False, seed_store=tmp_path)
