@@ -7,7 +7,7 @@ Figures
 -------
 - ``ncc_vs_gemm_ratio``: NCC similarity (standardise + blocked float32 product)
   over a bare float32 matrix product of the same shape, 10,000 x 10,000 frames
-  of 400 values; median over 5 interleaved pairs of the per-pair ratio.
+  of 400 values; median over 9 interleaved pairs of the per-pair ratio.
   Target: <= 1.1.
 - ``seq_match_10000_s``: batch (all-query) sequence matching, 10,000 x 10,000,
   dl 10, V 0.6-1.4 (step 0.1), plain top-15, with distinctness; median of 3
@@ -18,7 +18,8 @@ Figures
 - ``stream_update_ms``: one streaming update (NCC row against the map, ring
   buffer, line search, top-15, reranking) on a 10,000-frame map of 400-value
   descriptors, excluding descriptor extraction; mean and median of 500
-  updates. Target: < 1 ms.
+  updates. Target: < 1 ms. ``stream_ncc_row_ms``: the NCC row alone (one
+  pass over the 16 MB standardised map: the memory-bound floor of an update).
 - ``gprhog_extract_ms_per_scan``: gprHOG of 11 x 369 scans (vectorised).
 
 The machine these run on is shared: compare figures from one run, and read
@@ -72,7 +73,7 @@ def bench_ncc(rng: np.random.Generator) -> None:
     m = rng.normal(size=(n, dim)).astype(np.float32)
     out = np.empty((n, n), np.float32)
     gemm, ncc = [], []
-    for _ in range(5):  # interleaved so that both see the same machine load
+    for _ in range(9):  # interleaved so that both see the same machine load
         gemm.append(best_time(lambda: np.matmul(q, m.T, out=out), 1))
         ncc.append(best_time(lambda: ncc_matrix(q, m, out=out), 1))
     ratios = np.array(ncc) / np.array(gemm)
@@ -143,6 +144,19 @@ def bench_stream(rng: np.random.Generator) -> None:
         loc.update_descriptor(d)
         times.append(time.perf_counter() - t)
     ms = np.array(times) * 1e3
+    row = []
+    for d in desc[100:600]:
+        t = time.perf_counter()
+        loc.descriptor_row(d)
+        row.append(time.perf_counter() - t)
+    emit(
+        "stream_ncc_row_ms",
+        float(np.median(row) * 1e3),
+        "ms",
+        map_mb=round(loc.map_descriptors.astype(np.float32).nbytes / 2**20, 1),
+        n_map=n_map,
+        descriptor_dim=400,
+    )
     emit(
         "stream_update_ms",
         float(np.median(ms)),

@@ -46,6 +46,7 @@ from lgpr_common import (
 )
 from lgpr_common.limits import check_count
 from localizers.candidates import BLOCK, block_max, distinctness, top_k
+from localizers.line_sums import TILE, StreamingLineSums, block_best, line_sums_at, tree_sum
 
 __all__ = [
     "BLOCK",
@@ -55,10 +56,8 @@ __all__ = [
     "block_max",
     "check_geometry",
     "distinctness",
-    "line_speeds",
     "match_sequences",
     "match_sequences_loop",
-    "score_window",
     "top_k",
     "window_of",
 ]
@@ -106,7 +105,7 @@ class SequenceMatchConfig(FromDictMixin):
     causal: bool = True
     nms_radius: int = 0
     exclusion: int = 5
-    block_rows: int = 8
+    block_rows: int = 32
     threads: int = 1
 
     def __post_init__(self) -> None:
@@ -207,128 +206,26 @@ def check_geometry(n_map: int, config: SequenceMatchConfig) -> None:
         )
 
 
-def _line_plan(offsets: NDArray[np.int64], n_map: int) -> list[tuple[int, int, int, list]]:
-    """Prefix tree of the lines as a flat list of steps, in depth-first order.
-
-    Lines of different speeds that share their first offsets share the partial
-    sums. Each step is ``(depth, offset, width, leaves)``: add window row
-    ``depth``, shifted by ``offset`` map frames, over ``width`` line starts, to
-    the partial sum of depth ``depth - 1``; ``leaves`` lists ``(v, n)`` for each
-    speed ``v`` whose line is complete at this step, with its ``n`` line starts.
-    """
-    length = offsets.shape[1]
-    width = n_map - offsets[:, -1]
-    plan: list[tuple[int, int, int, list]] = []
-
-    def descend(depth: int, members: list[int]) -> None:
-        groups: dict[int, list[int]] = {}
-        for v in members:
-            groups.setdefault(int(offsets[v, depth]), []).append(v)
-        for r, group in groups.items():
-            leaves = []
-            if depth + 1 == length:
-                leaves = [(v, int(width[v])) for v in group]
-            plan.append((depth, r, int(width[group].max()), leaves))
-            if depth + 1 < length:
-                descend(depth + 1, group)
-
-    descend(0, [v for v in range(len(offsets)) if width[v] > 0])
-    return plan
-
-
-class _Workspace:
-    """Reusable buffers for :func:`score_window` (fresh pages cost more than the adds)."""
-
-    def __init__(self) -> None:
-        self.bufs = np.empty(0, np.float32)
-        self.best = np.empty(0, np.float32)
-        self.plans: dict[tuple, list] = {}
-
-    def get(self, length: int, n_rows: int, n_map: int) -> tuple[NDArray, NDArray]:
-        if self.bufs.size < length * n_rows * n_map:
-            self.bufs = np.empty(length * n_rows * n_map, np.float32)
-        if self.best.size < n_rows * n_map:
-            self.best = np.empty(n_rows * n_map, np.float32)
-        bufs = self.bufs[: length * n_rows * n_map].reshape(length, n_rows, n_map)
-        return bufs, self.best[: n_rows * n_map].reshape(n_rows, n_map)
-
-    def plan(self, offsets: NDArray[np.int64], n_map: int) -> list:
-        key = (offsets.tobytes(), offsets.shape, n_map)
-        if key not in self.plans:
-            self.plans[key] = _line_plan(offsets, n_map)
-        return self.plans[key]
-
-
-def score_window(
-    rows: NDArray[np.float32],
-    start: int,
-    n_rows: int,
-    length: int,
-    pos: int,
-    offsets: NDArray[np.int64],
-    workspace: _Workspace | None = None,
-) -> NDArray[np.float32]:
-    """Best summed line score through each map frame, for ``n_rows`` query frames.
-
-    Query frame ``b`` (``0 <= b < n_rows``) uses window rows
-    ``rows[start + b : start + b + length]`` and sits at offset ``pos`` in it.
-    Lines of different speeds that share their first offsets share partial
-    sums (:func:`_line_plan`), so a window costs one array add per tree node
-    (60 instead of 81 for the Table I speeds) plus one maximum per speed.
-    Sums run over the window in time order, in float32.
-
-    Returns
-    -------
-    NDArray[np.float32], shape ``(n_rows, n_map)``
-        Summed similarity of the best line through each map frame; ``-inf``
-        where none fits. A view into ``workspace`` when one is given.
-    """
-    n_map = rows.shape[1]
-    ws = workspace if workspace is not None else _Workspace()
-    offsets = np.ascontiguousarray(offsets[:, :length])
-    bufs, best = ws.get(length, n_rows, n_map)
-    best.fill(-np.inf)
-    for depth, r, w, leaves in ws.plan(offsets, n_map):
-        src = rows[start + depth : start + depth + n_rows, r : r + w]
-        if depth == 0:
-            bufs[0, :, :w] = src
-        else:
-            np.add(bufs[depth - 1, :, :w], src, out=bufs[depth, :, :w])
-        for v, n in leaves:
-            e0 = int(offsets[v, pos])
-            target = best[:, e0 : e0 + n]
-            np.maximum(target, bufs[depth, :, :n], out=target)
-    return best
-
-
-def line_speeds(
+def _candidates(
+    best: NDArray[np.float32],
     rows: NDArray[np.float32],
     start: int,
     length: int,
     pos: int,
-    offsets: NDArray[np.int64],
-    ends: NDArray[np.int64],
-    scores: NDArray[np.float32],
-) -> NDArray[np.int64]:
-    """Index of the speed whose line through ``ends`` ``(n_rows, K)`` scores ``scores``.
+    config: SequenceMatchConfig,
+) -> tuple[NDArray[np.int64], NDArray[np.float32], NDArray[np.float32], NDArray[np.float32]]:
+    """Top-K, mean scores, speeds and distinctness from the best line sums ``(n, n_map)``.
 
-    Recomputes the candidates' line sums in the same order as
-    :func:`score_window` (so equal to the last bit) and returns the first speed
-    that attains the best one.
+    A candidate's speed is the first speed whose line attains its score
+    (:func:`localizers.line_sums.line_sums_at`, the same sums to the last bit).
     """
-    n_rows, n_map = ends.shape[0], rows.shape[1]
-    offsets = offsets[:, :length]
-    first = ends[:, :, None] - offsets[None, None, :, pos]  # (n_rows, K, nV) line starts
-    ok = (first >= 0) & (first + offsets[None, None, :, -1] < n_map)
-    first = np.where(ok, first, 0)  # lines that do not fit: any in-range index, masked below
-    times = start + np.arange(n_rows)[:, None, None]
-    acc = np.zeros(first.shape, np.float32)
-    for o in range(length):
-        cols = np.minimum(first + offsets[None, None, :, o], n_map - 1)
-        term = rows[times + o, cols]
-        acc = term if o == 0 else acc + term
-    hit = ok & (acc == scores[:, :, None])
-    return np.argmax(hit, axis=2)
+    blocks = block_max(best)
+    dist = distinctness(best, config.exclusion, blocks)
+    idx, top = top_k(best, config.top_k, config.nms_radius, blocks)
+    per_speed = line_sums_at(rows, start, config.offsets()[:, :length], pos, idx)
+    v = np.argmax(per_speed == top[:, :, None], axis=2)
+    mean = (top / np.float32(length)).astype(np.float32)
+    return idx, mean, config.speeds[v].astype(np.float32), dist
 
 
 def _pick(
@@ -338,20 +235,16 @@ def _pick(
     length: int,
     pos: int,
     config: SequenceMatchConfig,
-    workspace: _Workspace | None = None,
+    tile: int = TILE,
 ) -> tuple[NDArray[np.int64], NDArray[np.float32], NDArray[np.float32], NDArray[np.float32]]:
-    """Score the windows, take the top-K, recover their speeds; scores as means.
+    """Score ``n_rows`` windows of ``length`` rows from ``rows[start]`` and pick candidates.
 
     Returns indices, mean scores and speeds ``(n_rows, K)`` and distinctness ``(n_rows,)``.
     """
-    offsets = config.offsets()
-    best = score_window(rows, start, n_rows, length, pos, offsets, workspace)
-    blocks = block_max(best)
-    dist = distinctness(best, config.exclusion, blocks)
-    idx, sums = top_k(best, config.top_k, config.nms_radius, blocks)
-    v = line_speeds(rows, start, length, pos, offsets, idx, sums)
-    mean = (sums / np.float32(length)).astype(np.float32)
-    return idx, mean, config.speeds[v].astype(np.float32), dist
+    offsets = config.offsets()[:, :length]
+    best = np.empty((n_rows, rows.shape[1]), np.float32)
+    block_best(rows, start, n_rows, offsets, pos, best, tile)
+    return _candidates(best, rows, start, length, pos, config)
 
 
 def window_of(t: int, n_q: int, config: SequenceMatchConfig) -> tuple[int, int, int]:
@@ -405,32 +298,32 @@ def match_sequences(similarity: NDArray, config: SequenceMatchConfig) -> Sequenc
     window = np.empty(n_q, np.int64)
     dist = np.empty(n_q, np.float32)
     p0, dl = config.position_in_window, config.dl
-    ws = _Workspace()
     first_full, last_full = p0, n_q - dl + p0  # query frames whose window is complete
     for t in [*range(0, min(first_full, n_q)), *range(max(last_full + 1, first_full), n_q)]:
         t0, length, pos = window_of(t, n_q, config)
-        picked = _pick(s, t0, 1, length, pos, config, ws)
+        picked = _pick(s, t0, 1, length, pos, config)
         out_idx[t], out_val[t], out_v[t], dist[t] = (a[0] for a in picked)
         window[t] = length
     starts = list(range(first_full, last_full + 1, config.block_rows))
 
-    def run(chunk: list[int], ws: _Workspace) -> None:
+    def run(chunk: list[int], tile: int) -> None:
         for a in chunk:
             b = min(a + config.block_rows, last_full + 1)
-            picked = _pick(s, a - p0, b - a, dl, p0, config, ws)
+            picked = _pick(s, a - p0, b - a, dl, p0, config, tile)
             out_idx[a:b], out_val[a:b], out_v[a:b], dist[a:b] = picked
             window[a:b] = dl
 
     n_threads = min(config.threads, max(1, len(starts)))
     if n_threads == 1:
-        run(starts, ws)
+        run(starts, TILE)
     else:
         from concurrent.futures import ThreadPoolExecutor
 
         step = -(-len(starts) // n_threads)
         chunks = [starts[i : i + step] for i in range(0, len(starts), step)]
         with ThreadPoolExecutor(n_threads) as pool:
-            for f in [pool.submit(run, c, _Workspace()) for c in chunks]:
+            # each thread its own tile size, so its own buffers (see block_best)
+            for f in [pool.submit(run, c, TILE + j) for j, c in enumerate(chunks)]:
                 f.result()
     return SequenceMatches(out_idx, out_val, out_v, window, dist)
 
@@ -441,9 +334,9 @@ def match_sequences_loop(
     """Reference implementation: a plain Python loop over query frames and line starts.
 
     For each query frame and each start ``M`` it gathers the similarities along
-    all speeds' lines and sums them (sequentially, in float32, like the fast
-    path). Slow (tens of seconds at 1,000 x 1,000): for tests and the speed
-    benchmark only. ``progress`` shows a tqdm bar.
+    all speeds' lines and sums them (in float32, in the fast path's order,
+    :func:`localizers.line_sums.tree_sum`). Slow (tens of seconds at
+    1,000 x 1,000): for tests and the speed benchmark only. ``progress`` shows a tqdm bar.
     """
     s = np.asarray(similarity, dtype=np.float32)
     n_q, n_map = s.shape
@@ -468,7 +361,7 @@ def match_sequences_loop(
             ok = lines[:, -1] < n_map
             if not ok.any():
                 continue
-            sums = np.cumsum(s[times, lines[ok]], axis=1)[:, -1]
+            sums = tree_sum(s[times, lines[ok]])
             for v, score in zip(np.nonzero(ok)[0], sums, strict=True):
                 end = lines[v, pos]
                 if score > best[0, end]:
@@ -484,10 +377,12 @@ def match_sequences_loop(
 class StreamingSequenceMatcher:
     """Causal sequence matching one similarity row at a time.
 
-    Keeps the last ``dl`` rows in a doubled ring buffer (``2 dl x n_map``
-    float32, so the window is always one contiguous slice); each push costs
-    ``O(n_map * dl * nV)``. Gives exactly the causal rows of
-    :func:`match_sequences` for the same similarity rows.
+    Each push adds one sum per sub-line pattern
+    (:class:`~localizers.line_sums.StreamingLineSums`, ``O(n_map)`` per
+    pattern); the first ``dl - 1`` pushes, whose windows are short, are scored
+    from the last rows, kept in a doubled ring buffer (``2 dl x n_map``
+    float32, so a window is one contiguous slice). Gives exactly the causal
+    rows of :func:`match_sequences` for the same similarity rows.
     """
 
     def __init__(self, n_map: int, config: SequenceMatchConfig) -> None:
@@ -500,12 +395,13 @@ class StreamingSequenceMatcher:
         self.config = config
         self.n_map = n_map
         self._buf = np.zeros((2 * config.dl, n_map), np.float32)
-        self._ws = _Workspace()
+        self._sums = StreamingLineSums(n_map, config.offsets(), config.position_in_window)
         self.reset()
 
     def reset(self) -> None:
         """Forget all rows."""
         self._count = 0
+        self._sums.reset()
 
     @property
     def count(self) -> int:
@@ -521,10 +417,12 @@ class StreamingSequenceMatcher:
         dl = self.config.dl
         if rows.shape != (min(dl, count), self.n_map):
             raise ValueError(f"rows must be ({min(dl, count)}, {self.n_map}), got {rows.shape}")
+        self._sums.reset(count - len(rows))
         for i, row in enumerate(rows):
             slot = (count - len(rows) + i) % dl
             self._buf[slot] = row
             self._buf[slot + dl] = row
+            self._sums.push(row)
         self._count = count
 
     def push(
@@ -550,5 +448,10 @@ class StreamingSequenceMatcher:
         self._count += 1
         length = min(self._count, dl)
         start = slot + dl - length + 1  # oldest of the last `length` rows, in time order
-        idx, val, v, dist = _pick(self._buf, start, 1, length, length - 1, self.config, self._ws)
+        if self._sums.push(row):
+            best = self._sums.best[None].copy()
+            picked = _candidates(best, self._buf, start, dl, dl - 1, self.config)
+        else:
+            picked = _pick(self._buf, start, 1, length, length - 1, self.config)
+        idx, val, v, dist = picked
         return idx[0], val[0], v[0], float(dist[0])

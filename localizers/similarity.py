@@ -69,11 +69,12 @@ def standardise(desc: NDArray, *, centre: bool = True) -> NDArray[np.float32]:
     -------
     NDArray[np.float32], same shape; all-zero rows where the norm is zero.
     """
-    x = np.array(desc, dtype=np.float32, copy=True)
-    if centre:
-        x -= x.mean(axis=-1, keepdims=True)
+    x = np.asarray(desc, dtype=np.float32)
+    # one new array, scaled in place: two passes fewer than copy, centre, divide
+    x = x - x.mean(axis=-1, keepdims=True) if centre else x.copy()
     norm = np.sqrt(np.einsum("...d,...d->...", x, x))[..., None]
-    return np.divide(x, norm, out=np.zeros_like(x), where=norm > 0)
+    x *= np.divide(1.0, norm, out=np.zeros_like(norm), where=norm > 0)
+    return x
 
 
 def _blocked_product(

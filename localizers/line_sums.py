@@ -1,0 +1,311 @@
+"""Line sums of a similarity matrix, shared across speeds and query frames.
+
+The sequence matcher (:mod:`localizers.sequence`) needs, for every query frame
+and speed ``v``, the sum of ``S`` along the line that starts at map frame ``M``
+and visits ``M + offsets[v, o]`` at window row ``o``. Done directly that is
+``dl`` adds per speed, map frame and query frame.
+
+Here a line of ``n`` rows is split into a first part of ``(n + 1) // 2`` rows
+and the rest (:func:`split_point`), recursively. Each part is itself a short
+line, named by its offsets relative to its own first frame (its *pattern*).
+A pattern's sums do not depend on which window it sits in, only on the query
+row it starts at, so it is computed once per row and shared by every window
+and speed that contains it. For the Table I speeds (0.6-1.4, step 0.1) and
+``dl = 10`` that is 26 adds per query row (9 lines of 10, 10 patterns of 5,
+4 of 3 and 3 of 2) where a prefix tree over speeds needs 60.
+
+Sums are float32 and run in the split order, so every caller that compares
+sums (the reference loop, the streaming matcher) uses :func:`tree_sum`.
+"""
+
+from __future__ import annotations
+
+import functools
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+__all__ = [
+    "LinePlan",
+    "StreamingLineSums",
+    "block_best",
+    "line_plan",
+    "line_sums_at",
+    "split_point",
+    "tree_sum",
+]
+
+
+def split_point(n: int) -> int:
+    """Rows in the first part when a line of ``n >= 2`` rows is split in two."""
+    return (n + 1) // 2
+
+
+def tree_sum(values: NDArray[np.float32]) -> NDArray[np.float32]:
+    """Float32 sum over the last axis in the split order of :func:`split_point`."""
+    n = values.shape[-1]
+    if n == 1:
+        return values[..., 0]
+    a = split_point(n)
+    return np.add(tree_sum(values[..., :a]), tree_sum(values[..., a:]), dtype=np.float32)
+
+
+@dataclass(frozen=True)
+class LinePlan:
+    """Sub-line patterns of a set of lines and how each is made of two smaller ones.
+
+    Attributes
+    ----------
+    patterns : tuple[tuple[int, ...], ...]
+        Offsets of each pattern relative to its first frame, shortest first;
+        pattern 0 is the single frame ``(0,)`` (a row of ``S`` itself).
+    left, right : tuple[int, ...]
+        For pattern ``i > 0``: its first and second part (pattern ids).
+    split, shift : tuple[int, ...]
+        For pattern ``i > 0``: rows in the first part, and the map offset
+        ``patterns[i][split[i]]`` at which the second part starts.
+    lines : tuple[int, ...]
+        Pattern of each line (speed), in the order of the offsets' rows.
+    hi : tuple[int, ...]
+        For a block of query rows ``0 .. n - 1``, pattern ``i`` is needed at
+        the rows ``0 .. n - 1 + hi[i]``.
+    col_hi : tuple[int, ...]
+        Likewise for a tile of line starts ``c .. c + w - 1``: pattern ``i`` is
+        needed at the starts ``c .. c + w - 1 + col_hi[i]``.
+    """
+
+    patterns: tuple[tuple[int, ...], ...]
+    left: tuple[int, ...]
+    right: tuple[int, ...]
+    split: tuple[int, ...]
+    shift: tuple[int, ...]
+    lines: tuple[int, ...]
+    hi: tuple[int, ...]
+    col_hi: tuple[int, ...]
+
+    def width(self, i: int, n_map: int) -> int:
+        """Line starts of pattern ``i`` that fit in a map of ``n_map`` frames."""
+        return n_map - self.patterns[i][-1]
+
+    def length(self, i: int) -> int:
+        """Rows of pattern ``i``."""
+        return len(self.patterns[i])
+
+
+@functools.lru_cache(maxsize=64)
+def _plan_of(key: tuple[tuple[int, ...], ...]) -> LinePlan:
+    ids: dict[tuple[int, ...], int] = {(0,): 0}
+    parts: dict[tuple[int, ...], tuple[tuple[int, ...], tuple[int, ...], int]] = {}
+
+    def visit(p: tuple[int, ...]) -> None:
+        if len(p) == 1 or p in parts:
+            return
+        a = split_point(len(p))
+        first, second = p[:a], tuple(x - p[a] for x in p[a:])
+        parts[p] = (first, second, a)
+        visit(first)
+        visit(second)
+
+    for row in key:
+        visit(row)
+    for p in sorted(parts, key=lambda q: (len(q), q)):
+        ids[p] = len(ids)
+    patterns = tuple(sorted(ids, key=ids.__getitem__))
+    left, right, split, shift = [0], [0], [0], [0]
+    for p in patterns[1:]:
+        first, second, a = parts[p]
+        left.append(ids[first])
+        right.append(ids[second])
+        split.append(a)
+        shift.append(p[a])
+    lines = tuple(ids[row] for row in key)
+    # rows needed per pattern for a block of query rows 0 .. n-1 (as extra rows past n-1)
+    hi, col_hi = [0] * len(patterns), [0] * len(patterns)
+    for i in range(len(patterns) - 1, 0, -1):  # parents before their parts
+        hi[left[i]] = max(hi[left[i]], hi[i])
+        hi[right[i]] = max(hi[right[i]], hi[i] + split[i])
+        col_hi[left[i]] = max(col_hi[left[i]], col_hi[i])
+        col_hi[right[i]] = max(col_hi[right[i]], col_hi[i] + shift[i])
+    return LinePlan(
+        patterns, tuple(left), tuple(right), tuple(split), tuple(shift), lines,
+        tuple(hi), tuple(col_hi),
+    )  # fmt: skip
+
+
+def line_plan(offsets: NDArray[np.int64]) -> LinePlan:
+    """The :class:`LinePlan` of lines with these offsets ``(nV, length)`` (cached)."""
+    rows = np.asarray(offsets, dtype=np.int64)
+    return _plan_of(tuple(tuple(int(x) - int(r[0]) for x in r) for r in rows))
+
+
+#: Line starts per tile in :func:`block_best`: a tile's pattern sums for a
+#: block of query rows then stay in a core's L2 cache.
+TILE = 1024
+
+
+class _Program:
+    """Buffers and slices of :func:`block_best` for one plan, block size and map."""
+
+    def __init__(self, plan: LinePlan, offsets: NDArray[np.int64], pos: int, n_rows: int,
+                 n_map: int, tile: int) -> None:  # fmt: skip
+        self.plan, self.n_rows, self.tile = plan, n_rows, tile
+        self.widths = [plan.width(i, n_map) for i in range(len(plan.patterns))]
+        self.top = {i: [v for v, j in enumerate(plan.lines) if j == i] for i in set(plan.lines)}
+        self.ends = [int(offsets[v, pos]) for v in range(len(offsets))]
+        self.bufs = {
+            i: np.empty((n_rows + plan.hi[i], tile + plan.col_hi[i]), np.float32)
+            for i in range(1, len(plan.patterns))
+            if i not in self.top
+        }
+        self.line = np.empty((len(offsets), n_rows, tile), np.float32)
+
+
+@functools.lru_cache(maxsize=16)
+def _program(key: tuple, pos: int, n_rows: int, n_map: int, tile: int) -> _Program:
+    offsets = np.array(key, dtype=np.int64)
+    return _Program(line_plan(offsets), offsets, pos, n_rows, n_map, tile)
+
+
+def block_best(
+    rows: NDArray[np.float32],
+    start: int,
+    n_rows: int,
+    offsets: NDArray[np.int64],
+    pos: int,
+    best: NDArray[np.float32],
+    tile: int = TILE,
+) -> NDArray[np.float32]:
+    """Best line sum through each map frame at window row ``pos``, for a block of windows.
+
+    ``best[b, e]`` is the largest sum over speeds ``v`` of line ``v`` of window
+    ``rows[start + b : start + b + length]`` whose frame at row ``pos`` is
+    ``e``; ``-inf`` where no line fits. ``best`` ``(n_rows, n_map)`` float32 is
+    filled and returned. The map is done in tiles of ``tile`` line starts
+    (the result does not depend on it). Not thread-safe: each thread its own
+    ``tile`` or process.
+    """
+    offsets = np.asarray(offsets, dtype=np.int64)
+    n_map = rows.shape[1]
+    key = tuple(tuple(int(x) for x in r) for r in offsets)
+    prog = _program(key, pos, n_rows, n_map, tile)
+    plan, widths, top, ends = prog.plan, prog.widths, prog.top, prog.ends
+    best.fill(-np.inf)
+    leaf = rows[start : start + n_rows + plan.hi[0]]
+    for c0 in range(0, max(widths[j] for j in top), tile):
+        arrays = {0: leaf[:, c0 : c0 + tile + plan.col_hi[0]]}
+        for i in range(1, len(plan.patterns)):
+            w = min(c0 + tile + plan.col_hi[i], widths[i]) - c0
+            if w <= 0:
+                continue
+            n = n_rows + plan.hi[i]
+            a, s = plan.split[i], plan.shift[i]
+            first = arrays[plan.left[i]][:n, :w]
+            second = arrays[plan.right[i]][a : a + n, s : s + w]
+            if i in top:
+                v0 = top[i][0]
+                line = np.add(first, second, out=prog.line[v0, :, :w])
+                for v in top[i]:
+                    e = ends[v] + c0
+                    np.maximum(best[:, e : e + w], line, out=best[:, e : e + w])
+            else:
+                arrays[i] = np.add(first, second, out=prog.bufs[i][:n, :w])
+    for v in top.get(0, []):  # single-frame lines (windows of one row)
+        e = ends[v]
+        np.maximum(best[:, e:], rows[start : start + n_rows, : n_map - e], out=best[:, e:])
+    return best
+
+
+def line_sums_at(
+    rows: NDArray[np.float32],
+    start: int,
+    offsets: NDArray[np.int64],
+    pos: int,
+    ends: NDArray[np.int64],
+) -> NDArray[np.float32]:
+    """Sums ``(n, K, nV)`` of each speed's line through the frames ``ends`` ``(n, K)``.
+
+    Window ``b`` is ``rows[start + b : start + b + length]``; the lines go
+    through ``ends[b, k]`` at row ``pos``. Summed in :func:`tree_sum` order,
+    so equal to the last bit to the sums behind :func:`block_best`; ``-inf``
+    for a line that does not fit in the map.
+    """
+    offsets = np.asarray(offsets, dtype=np.int64)
+    n_rows, n_map = ends.shape[0], rows.shape[1]
+    first = ends[:, :, None] - offsets[None, None, :, pos]  # (n, K, nV) line starts
+    ok = (first >= 0) & (first + offsets[None, None, :, -1] < n_map)
+    cols = np.clip(first[..., None] + offsets[None, None], 0, n_map - 1)  # (n, K, nV, length)
+    times = start + np.arange(n_rows)[:, None, None, None] + np.arange(offsets.shape[1])
+    sums = tree_sum(rows[times, cols])
+    return np.where(ok, sums, np.float32(-np.inf)).astype(np.float32)
+
+
+class StreamingLineSums:
+    """The best line sums of the newest window, one similarity row at a time.
+
+    A new row completes exactly one start of each pattern, so a push costs
+    one add per pattern (26 for the Table I defaults) and one maximum per
+    speed: the same sums, bit for bit, as :func:`block_best` over the whole
+    run. Each pattern keeps its sums at the few last starts its parents still
+    read (a ring; a second part is read at once, a first part ``len(second)``
+    rows later), which keeps the state small enough for a core's cache.
+    """
+
+    def __init__(self, n_map: int, offsets: NDArray[np.int64], pos: int) -> None:
+        self.n_map = n_map
+        self.offsets = np.asarray(offsets, dtype=np.int64)
+        self.pos = pos
+        plan = self.plan = line_plan(self.offsets)
+        self.length = self.offsets.shape[1]
+        depth = [1] * len(plan.patterns)
+        for i in range(1, len(plan.patterns)):
+            depth[plan.left[i]] = max(depth[plan.left[i]], plan.length(plan.right[i]) + 1)
+        self._depth = depth
+        self._rings = [
+            np.zeros((depth[i], max(plan.width(i, n_map), 0)), np.float32)
+            for i in range(len(plan.patterns))
+        ]
+        lines = plan.lines
+        self._top = {i: [v for v, j in enumerate(lines) if j == i] for i in set(lines)}
+        self._ends = [int(e) for e in self.offsets[:, pos]]
+        self._line = np.empty(n_map, np.float32)
+        self.best = np.full(n_map, -np.inf, np.float32)
+        self.count = self.first = 0
+
+    def reset(self, count: int = 0) -> None:
+        """Forget all rows; the next push is row ``count``."""
+        self.count = self.first = count
+
+    def push(self, row: NDArray[np.float32]) -> bool:
+        """Add row ``count``; returns True once a full window's result is in :attr:`best`.
+
+        :attr:`best` ``(n_map,)`` is then the best line sum through each map
+        frame at window row ``pos`` (``-inf`` where no line fits), like one
+        row of :func:`block_best`.
+        """
+        plan, t, rings, depth = self.plan, self.count, self._rings, self._depth
+        rings[0][t % depth[0]] = row
+        full = t + 1 - self.first >= self.length
+        if full:
+            self.best.fill(-np.inf)
+        for i in range(1, len(plan.patterns)):
+            width = rings[i].shape[1]
+            s = t - plan.length(i) + 1  # the start this row completes
+            if s < self.first or width == 0:
+                continue
+            left, right, a, sh = plan.left[i], plan.right[i], plan.split[i], plan.shift[i]
+            first = rings[left][s % depth[left], :width]
+            second = rings[right][(s + a) % depth[right], sh : sh + width]
+            if i in self._top:
+                line = np.add(first, second, out=self._line[:width])
+                for v in self._top[i]:
+                    e = self._ends[v]
+                    np.maximum(self.best[e : e + width], line, out=self.best[e : e + width])
+            else:
+                np.add(first, second, out=rings[i][s % depth[i]])
+        if full:
+            for v in self._top.get(0, []):  # single-frame lines (dl = 1)
+                e = self._ends[v]
+                np.maximum(self.best[e:], row[: self.n_map - e], out=self.best[e:])
+        self.count = t + 1
+        return full
