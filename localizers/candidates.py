@@ -1,6 +1,6 @@
 """Candidates from a row of line scores: plain or NMS top-K, and distinctness.
 
-:func:`~localizers.sequence.score_window` gives, for each query frame, the
+:func:`~localizers.line_sums.block_best` gives, for each query frame, the
 best line score ending at every map frame (``best``, ``(n, n_map)``). This
 module turns such rows into the top-K candidates (through block maxima, so a
 10,000-frame row costs one pass and two small partitions) and into the
