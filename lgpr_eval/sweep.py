@@ -155,6 +155,8 @@ def evaluate_point(point: Point) -> dict[str, Any]:
     protocol = PROTOCOLS["distance"]
     m = cut_frames(m_run, protocol.frame_indices(m_run))
     q = cut_frames(q_run, protocol.frame_indices(q_run))
+    from localizers.metrics import chance_recall
+
     table, sims, out = method_table(("raw",)), SimilarityCache(m, q), {}
     for name in point["methods"]:
         cands = table[name](sims, run_generator(10_000 + seed))
@@ -163,7 +165,10 @@ def evaluate_point(point: Point) -> dict[str, Any]:
             "recall_at_1": float(np.mean(err <= point["tolerance_m"])),
             "median_abs_error_m": float(np.median(err)),
         }
-    return {"point": point, "methods": out, "query_frames": len(q.s), "map_frames": len(m.s)}
+    # a random map frame is within the tolerance of the truth this often
+    chance = chance_recall(len(m.s), 1, round(point["tolerance_m"] / m.spacing_m))
+    return {"point": point, "methods": out, "query_frames": len(q.s), "map_frames": len(m.s),
+            "chance_recall_at_1": chance}  # fmt: skip
 
 
 # ----------------------------------------------------------------------------- the cache
@@ -283,9 +288,11 @@ def _call(evaluate: Callable[[Point], dict], point: Point) -> dict:
 
 def aggregate(results: Sequence[dict]) -> dict[str, Any]:
     """Curves per axis and method: values, mean, min and max over seeds; the heat map."""
-    out: dict[str, Any] = {"curves": {}, "heat": {}}
+    out: dict[str, Any] = {"curves": {}, "heat": {}, "chance_recall_at_1": []}
     for r in results:
         p = r["point"]
+        if "chance_recall_at_1" in r:
+            out["chance_recall_at_1"].append(r["chance_recall_at_1"])
         if p["axis"] == "heat":
             key = (p["set"]["rain_mm"], p["set"]["lateral_offset"])
             for m, res in r["methods"].items():

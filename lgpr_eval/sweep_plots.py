@@ -29,7 +29,11 @@ def plot_sweep_curves(agg: dict[str, Any], path: Path, figure: str = "recall_at_
     fig = Figure(figsize=(5 * cols, 3.6 * rows), constrained_layout=True)
     FigureCanvasAgg(fig)
     axes = np.atleast_1d(fig.subplots(rows, cols, sharey=True)).ravel()
+    chance = agg.get("chance_recall_at_1") or []
     for ax, axis in zip(axes, axes_names, strict=False):
+        if figure == "recall_at_1" and chance:
+            ax.axhline(float(np.mean(chance)), color="0.4", ls="--", lw=1,
+                       label=f"chance ({np.mean(chance):.3f})")  # fmt: skip
         for method, figs in curves[axis].items():
             xs = np.array(sorted(figs[figure]))
             vals = [figs[figure][x] for x in xs]
@@ -86,6 +90,8 @@ def plot_heat_map(agg: dict[str, Any], path: Path) -> Path:
         ax.set_title(method)
     axes[0].set_ylabel("rain [mm] (rainy preset)")
     fig.colorbar(image, ax=list(axes), label="Recall@1 (mean over seeds)")
-    fig.suptitle("Robustness map: rain x lane offset, distance protocol", fontsize=10)
+    chance = agg.get("chance_recall_at_1") or []
+    level = f"; chance Recall@1 {np.mean(chance):.3f}" if chance else ""
+    fig.suptitle(f"Robustness map: rain x lane offset, distance protocol{level}", fontsize=10)
     fig.savefig(path, dpi=100)
     return path

@@ -60,3 +60,15 @@ def test_figures_are_written(local, tmp_path) -> None:
     agg = aggregate(local[1])
     for p in (plot_sweep_curves(agg, tmp_path / "c.png"), plot_heat_map(agg, tmp_path / "h.png")):
         assert p.stat().st_size > 10_000
+
+
+def test_chance_level_is_that_of_a_random_map_frame(local) -> None:
+    """Every point carries its chance Recall@1 (a random frame within the tolerance)."""
+    from localizers.metrics import chance_recall
+
+    for r in local[1]:
+        tol_frames = round(TINY.tolerance_m / 0.25)  # distance protocol: a frame per 0.25 m
+        expected = chance_recall(r["map_frames"], 1, tol_frames)
+        assert r["chance_recall_at_1"] == pytest.approx(expected, rel=0.05)
+        assert r["chance_recall_at_1"] < 0.1  # 9 of ~280 frames on the 70 m map
+    assert len(aggregate(local[1])["chance_recall_at_1"]) == len(local[1])
