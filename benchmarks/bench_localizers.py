@@ -13,6 +13,10 @@ Figures
   dl 10, V 0.6-1.4 (step 0.1), plain top-15, with distinctness; median of 3
   passes, one thread (``seq_match_10000_s_2threads``: two). Target: < 1 s.
 - ``seq_match_5000_s``: the same at 5,000 x 5,000 (median of 3).
+- ``seq_match_10000_floor_s``: the element operations of the line sums
+  (:mod:`localizers.line_sums`, per query row) at this machine's measured
+  numpy add speed (``numpy_add_gelem_per_s``): the floor of this numpy
+  implementation on one thread (its Python and candidate work come on top).
 - ``seq_speedup_vs_loop_1000``: reference per-query, per-start Python loop over
   the vectorised matcher at 1,000 x 1,000.
 - ``stream_update_ms``: one streaming update (NCC row against the map, ring
@@ -126,6 +130,31 @@ def bench_sequence(rng: np.random.Generator, quick: bool) -> None:
     )
 
 
+def bench_floor(rng: np.random.Generator) -> None:
+    """What the batch matcher's element operations cost at numpy's add speed here."""
+    from localizers.line_sums import TILE, _program
+
+    cfg = SequenceMatchConfig()
+    n, rows = 10_000, cfg.block_rows
+    key = tuple(tuple(int(x) for x in r) for r in cfg.offsets())
+    prog = _program(key, cfg.position_in_window, rows, TILE, -1)
+    per_tile = sum(op[3].size for op in prog.ops) + prog.leaf.size + prog.best.size
+    per_row = per_tile * (n / TILE) / rows  # element operations per query row
+    a = prog.leaf[: prog.leaf_rows.size].copy()  # one tile's leaf: an L2-sized array
+    b, c = a.copy(), np.empty_like(a)
+    t = np.median(times_of(lambda: [np.add(a, b, out=c) for _ in range(500)], 5)) / 500
+    rate = a.size / t
+    emit("numpy_add_gelem_per_s", rate / 1e9, "Gelem/s", elements=int(a.size))
+    emit(
+        "seq_match_10000_floor_s",
+        n * per_row / rate,
+        "s",
+        element_ops_per_query_row=round(per_row),
+        tile=TILE,
+        note="element operations of the line sums alone at that add speed, one thread",
+    )
+
+
 def bench_stream(rng: np.random.Generator) -> None:
     n_map, shape = 10_000, (4, 100)  # raw descriptor of 400 values
     map_scans = rng.normal(size=(n_map, *shape)).astype(np.float32)
@@ -185,6 +214,7 @@ def main() -> None:
     rng = np.random.default_rng(args.seed)
     bench_ncc(rng)
     bench_sequence(rng, args.quick)
+    bench_floor(rng)
     bench_stream(rng)
     bench_gprhog(rng)
 

@@ -21,6 +21,7 @@ sums (the reference loop, the streaming matcher) uses :func:`tree_sum`.
 from __future__ import annotations
 
 import functools
+import threading
 from dataclasses import dataclass
 
 import numpy as np
@@ -139,32 +140,71 @@ def line_plan(offsets: NDArray[np.int64]) -> LinePlan:
     return _plan_of(tuple(tuple(int(x) - int(r[0]) for x in r) for r in rows))
 
 
-#: Line starts per tile in :func:`block_best`: a tile's pattern sums for a
-#: block of query rows then stay in a core's L2 cache.
-TILE = 1024
+#: Line starts per tile in :func:`block_best`: a tile's buffers for a block
+#: of query rows then stay in a core's L2 cache (2 MB here).
+TILE = 256
+
+_Op = tuple  # (ufunc, first, second, out): one prepared array operation
 
 
 class _Program:
-    """Buffers and slices of :func:`block_best` for one plan, block size and map."""
+    """Buffers of one map tile in :func:`block_best`, and every operation on them.
+
+    A tile holds the similarity of ``tile`` line starts and the ``reach``
+    frames after them. Every buffer keeps its rows ``stride`` values apart
+    with ``-inf`` padding, so an operation over whole rows is one contiguous
+    1-D range: numpy's fast loop (a 2-D strided view runs about 2.5x slower
+    here). A line that runs off the tile's data reaches the padding and sums
+    to ``-inf``; a value a range reads past a row's end lands only in such a
+    line. The operations always touch the same memory, so they are built once
+    as views and replayed per tile and block.
+    """
 
     def __init__(self, plan: LinePlan, offsets: NDArray[np.int64], pos: int, n_rows: int,
-                 n_map: int, tile: int) -> None:  # fmt: skip
-        self.plan, self.n_rows, self.tile = plan, n_rows, tile
-        self.widths = [plan.width(i, n_map) for i in range(len(plan.patterns))]
-        self.top = {i: [v for v, j in enumerate(plan.lines) if j == i] for i in set(plan.lines)}
-        self.ends = [int(offsets[v, pos]) for v in range(len(offsets))]
-        self.bufs = {
-            i: np.empty((n_rows + plan.hi[i], tile + plan.col_hi[i]), np.float32)
-            for i in range(1, len(plan.patterns))
-            if i not in self.top
-        }
-        self.line = np.empty((len(offsets), n_rows, tile), np.float32)
+                 tile: int) -> None:  # fmt: skip
+        top = {i: [v for v, j in enumerate(plan.lines) if j == i] for i in set(plan.lines)}
+        ends = [int(offsets[v, pos]) for v in range(len(offsets))]
+        reach = self.reach = int(offsets.max()) + 1  # farthest a line reaches, + 1
+        self.width = tile + reach  # leaf columns with data
+        stride = self.stride = tile + 3 * reach  # ends reach width + reach; then padding
+
+        def buffer(rows: int) -> NDArray[np.float32]:
+            return np.full(rows * stride + 2 * reach, -np.inf, np.float32)
+
+        self.n_rows, self.n_leaf = n_rows, n_rows + plan.hi[0]
+        self.leaf, self.best, line = buffer(self.n_leaf), buffer(n_rows), buffer(n_rows)
+        arrays = {0: self.leaf}
+        self.ops: list[_Op] = []
+        size = n_rows * stride
+        for i in range(1, len(plan.patterns)):
+            n = (n_rows + plan.hi[i]) * stride
+            a, sh = plan.split[i], plan.shift[i]
+            first = arrays[plan.left[i]][:n]
+            second = arrays[plan.right[i]][a * stride + sh : a * stride + sh + n]
+            if i in top:
+                self.ops.append((np.add, first, second, line[:n]))
+                for v in top[i]:
+                    target = self.best[ends[v] : ends[v] + size]
+                    self.ops.append((np.maximum, target, line[:size], target))
+            else:
+                arrays[i] = buffer(n_rows + plan.hi[i])
+                self.ops.append((np.add, first, second, arrays[i][:n]))
+        for v in top.get(0, []):  # single-frame lines (windows of one row)
+            target = self.best[ends[v] : ends[v] + size]
+            self.ops.append((np.maximum, target, self.leaf[:size], target))
+        self.leaf_rows = self.leaf[: self.n_leaf * stride].reshape(self.n_leaf, stride)
+        self.best_rows = self.best[:size].reshape(n_rows, stride)
+
+
+@functools.lru_cache(maxsize=64)
+def _program(key: tuple, pos: int, n_rows: int, tile: int, slot: int) -> _Program:
+    offsets = np.array(key, dtype=np.int64)
+    return _Program(line_plan(offsets), offsets, pos, n_rows, tile)
 
 
 @functools.lru_cache(maxsize=16)
-def _program(key: tuple, pos: int, n_rows: int, n_map: int, tile: int) -> _Program:
-    offsets = np.array(key, dtype=np.int64)
-    return _Program(line_plan(offsets), offsets, pos, n_rows, n_map, tile)
+def _result(n_rows: int, n_map: int, slot: int) -> NDArray[np.float32]:
+    return np.empty((n_rows, n_map), np.float32)
 
 
 def block_best(
@@ -173,46 +213,38 @@ def block_best(
     n_rows: int,
     offsets: NDArray[np.int64],
     pos: int,
-    best: NDArray[np.float32],
+    *,
     tile: int = TILE,
 ) -> NDArray[np.float32]:
     """Best line sum through each map frame at window row ``pos``, for a block of windows.
 
     ``best[b, e]`` is the largest sum over speeds ``v`` of line ``v`` of window
     ``rows[start + b : start + b + length]`` whose frame at row ``pos`` is
-    ``e``; ``-inf`` where no line fits. ``best`` ``(n_rows, n_map)`` float32 is
-    filled and returned. The map is done in tiles of ``tile`` line starts
-    (the result does not depend on it). Not thread-safe: each thread its own
-    ``tile`` or process.
+    ``e``; ``-inf`` where no line fits. Returns ``best`` ``(n_rows, n_map)``
+    float32, a buffer that the next call from the same thread with the same
+    shapes overwrites (each thread has its own). The map is done in tiles of
+    ``tile`` line starts; a line found in two tiles has the same sum in both,
+    so the result does not depend on the tiling.
     """
     offsets = np.asarray(offsets, dtype=np.int64)
     n_map = rows.shape[1]
     key = tuple(tuple(int(x) for x in r) for r in offsets)
-    prog = _program(key, pos, n_rows, n_map, tile)
-    plan, widths, top, ends = prog.plan, prog.widths, prog.top, prog.ends
+    thread = threading.get_ident()
+    prog = _program(key, pos, n_rows, tile, thread)
+    best = _result(n_rows, n_map, thread)
     best.fill(-np.inf)
-    leaf = rows[start : start + n_rows + plan.hi[0]]
-    for c0 in range(0, max(widths[j] for j in top), tile):
-        arrays = {0: leaf[:, c0 : c0 + tile + plan.col_hi[0]]}
-        for i in range(1, len(plan.patterns)):
-            w = min(c0 + tile + plan.col_hi[i], widths[i]) - c0
-            if w <= 0:
-                continue
-            n = n_rows + plan.hi[i]
-            a, s = plan.split[i], plan.shift[i]
-            first = arrays[plan.left[i]][:n, :w]
-            second = arrays[plan.right[i]][a : a + n, s : s + w]
-            if i in top:
-                v0 = top[i][0]
-                line = np.add(first, second, out=prog.line[v0, :, :w])
-                for v in top[i]:
-                    e = ends[v] + c0
-                    np.maximum(best[:, e : e + w], line, out=best[:, e : e + w])
-            else:
-                arrays[i] = np.add(first, second, out=prog.bufs[i][:n, :w])
-    for v in top.get(0, []):  # single-frame lines (windows of one row)
-        e = ends[v]
-        np.maximum(best[:, e:], rows[start : start + n_rows, : n_map - e], out=best[:, e:])
+    n = min(prog.n_leaf, len(rows) - start)
+    leaf, tile_best = prog.leaf_rows, prog.best_rows
+    leaf[n:] = -np.inf  # rows past the matrix's end (never part of a full window)
+    for c0 in range(0, n_map, tile):
+        w = min(prog.width, n_map - c0)
+        leaf[:n, :w] = rows[start : start + n, c0 : c0 + w]
+        leaf[:n, w : prog.width] = -np.inf
+        tile_best.fill(-np.inf)
+        for fn, first, second, out in prog.ops:
+            fn(first, second, out=out)
+        e = min(prog.width + prog.reach, n_map - c0)
+        np.maximum(best[:, c0 : c0 + e], tile_best[:, :e], out=best[:, c0 : c0 + e])
     return best
 
 

@@ -46,7 +46,7 @@ from lgpr_common import (
 )
 from lgpr_common.limits import check_count
 from localizers.candidates import BLOCK, block_max, distinctness, top_k
-from localizers.line_sums import TILE, StreamingLineSums, block_best, line_sums_at, tree_sum
+from localizers.line_sums import StreamingLineSums, block_best, line_sums_at, tree_sum
 
 __all__ = [
     "BLOCK",
@@ -235,15 +235,13 @@ def _pick(
     length: int,
     pos: int,
     config: SequenceMatchConfig,
-    tile: int = TILE,
 ) -> tuple[NDArray[np.int64], NDArray[np.float32], NDArray[np.float32], NDArray[np.float32]]:
     """Score ``n_rows`` windows of ``length`` rows from ``rows[start]`` and pick candidates.
 
     Returns indices, mean scores and speeds ``(n_rows, K)`` and distinctness ``(n_rows,)``.
     """
     offsets = config.offsets()[:, :length]
-    best = np.empty((n_rows, rows.shape[1]), np.float32)
-    block_best(rows, start, n_rows, offsets, pos, best, tile)
+    best = block_best(rows, start, n_rows, offsets, pos)
     return _candidates(best, rows, start, length, pos, config)
 
 
@@ -306,24 +304,23 @@ def match_sequences(similarity: NDArray, config: SequenceMatchConfig) -> Sequenc
         window[t] = length
     starts = list(range(first_full, last_full + 1, config.block_rows))
 
-    def run(chunk: list[int], tile: int) -> None:
+    def run(chunk: list[int]) -> None:
         for a in chunk:
             b = min(a + config.block_rows, last_full + 1)
-            picked = _pick(s, a - p0, b - a, dl, p0, config, tile)
+            picked = _pick(s, a - p0, b - a, dl, p0, config)
             out_idx[a:b], out_val[a:b], out_v[a:b], dist[a:b] = picked
             window[a:b] = dl
 
     n_threads = min(config.threads, max(1, len(starts)))
     if n_threads == 1:
-        run(starts, TILE)
+        run(starts)
     else:
         from concurrent.futures import ThreadPoolExecutor
 
         step = -(-len(starts) // n_threads)
         chunks = [starts[i : i + step] for i in range(0, len(starts), step)]
         with ThreadPoolExecutor(n_threads) as pool:
-            # each thread its own tile size, so its own buffers (see block_best)
-            for f in [pool.submit(run, c, TILE + j) for j, c in enumerate(chunks)]:
+            for f in [pool.submit(run, c) for c in chunks]:  # buffers per thread
                 f.result()
     return SequenceMatches(out_idx, out_val, out_v, window, dist)
 
