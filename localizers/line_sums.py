@@ -300,7 +300,8 @@ class StreamingLineSums:
         lines = plan.lines
         self._top = {i: [v for v, j in enumerate(lines) if j == i] for i in set(lines)}
         self._ends = [int(e) for e in self.offsets[:, pos]]
-        self._line = np.empty(n_map, np.float32)
+        # per speed, its line sums by the frame at row pos; -inf where none fits
+        self.by_speed = np.full((len(self.offsets), n_map), -np.inf, np.float32)
         self.best = np.full(n_map, -np.inf, np.float32)
         self.count = self.first = 0
 
@@ -313,7 +314,8 @@ class StreamingLineSums:
 
         :attr:`best` ``(n_map,)`` is then the best line sum through each map
         frame at window row ``pos`` (``-inf`` where no line fits), like one
-        row of :func:`block_best`.
+        row of :func:`block_best`, and :attr:`by_speed` ``(nV, n_map)`` each
+        speed's own.
         """
         plan, t, rings, depth = self.plan, self.count, self._rings, self._depth
         rings[0][t % depth[0]] = row
@@ -329,15 +331,16 @@ class StreamingLineSums:
             first = rings[left][s % depth[left], :width]
             second = rings[right][(s + a) % depth[right], sh : sh + width]
             if i in self._top:
-                line = np.add(first, second, out=self._line[:width])
                 for v in self._top[i]:
                     e = self._ends[v]
+                    line = np.add(first, second, out=self.by_speed[v, e : e + width])
                     np.maximum(self.best[e : e + width], line, out=self.best[e : e + width])
             else:
                 np.add(first, second, out=rings[i][s % depth[i]])
         if full:
             for v in self._top.get(0, []):  # single-frame lines (dl = 1)
                 e = self._ends[v]
+                self.by_speed[v, e:] = row[: self.n_map - e]
                 np.maximum(self.best[e:], row[: self.n_map - e], out=self.best[e:])
         self.count = t + 1
         return full

@@ -213,16 +213,22 @@ def _candidates(
     length: int,
     pos: int,
     config: SequenceMatchConfig,
+    by_speed: NDArray[np.float32] | None = None,
 ) -> tuple[NDArray[np.int64], NDArray[np.float32], NDArray[np.float32], NDArray[np.float32]]:
     """Top-K, mean scores, speeds and distinctness from the best line sums ``(n, n_map)``.
 
-    A candidate's speed is the first speed whose line attains its score
-    (:func:`localizers.line_sums.line_sums_at`, the same sums to the last bit).
+    A candidate's speed is the first speed whose line attains its score: read
+    from ``by_speed`` ``(nV, n_map)`` (one window's sums per speed) when given,
+    else recomputed (:func:`localizers.line_sums.line_sums_at`, the same sums
+    to the last bit).
     """
     blocks = block_max(best)
     dist = distinctness(best, config.exclusion, blocks)
     idx, top = top_k(best, config.top_k, config.nms_radius, blocks)
-    per_speed = line_sums_at(rows, start, config.offsets()[:, :length], pos, idx)
+    if by_speed is None:
+        per_speed = line_sums_at(rows, start, config.offsets()[:, :length], pos, idx)
+    else:
+        per_speed = by_speed[:, idx[0]].T[None]  # (1, K, nV)
     v = np.argmax(per_speed == top[:, :, None], axis=2)
     mean = (top / np.float32(length)).astype(np.float32)
     return idx, mean, config.speeds[v].astype(np.float32), dist
@@ -447,7 +453,8 @@ class StreamingSequenceMatcher:
         start = slot + dl - length + 1  # oldest of the last `length` rows, in time order
         if self._sums.push(row):
             best = self._sums.best[None].copy()
-            picked = _candidates(best, self._buf, start, dl, dl - 1, self.config)
+            picked = _candidates(best, self._buf, start, dl, dl - 1, self.config,
+                                 self._sums.by_speed)  # fmt: skip
         else:
             picked = _pick(self._buf, start, 1, length, length - 1, self.config)
         idx, val, v, dist = picked
