@@ -100,8 +100,9 @@ def sequence(cache: SimilarityCache, descriptor: str, dl: int, rerank: bool) -> 
     cfg = SequenceMatchConfig(dl=min(dl, len(cache.m.s)), top_k=K_MAX, nms_radius=0)
     matches = match_sequences(cache.get(descriptor), cfg)
     idx = matches.indices
-    if rerank:
-        idx, _ = rerank_matches(idx, matches.scores, RerankConfig())
+    if rerank:  # the tracker needs the lines' speeds and how distinct each winner is
+        idx, _ = rerank_matches(idx, matches.scores, RerankConfig(), speeds=matches.speeds,
+                                distinctness=matches.distinctness)  # fmt: skip
     return _from_indices(idx, cache.m)
 
 
