@@ -205,7 +205,9 @@ class ParticleFilterLocalizer(Localizer):
         self.snr = SnrEstimator(cfg.snr_init, cfg.snr_min, cfg.snr_max, cfg.snr_rate)
         # The SNR the lost detector compares with: learnt only while it favours tracking.
         self.snr_ref = SnrEstimator(cfg.snr_init, cfg.snr_min, cfg.snr_max, cfg.snr_rate)
-        self.tracker = ModeTracker(cfg.mode_window_m, cfg.switch_frames, cfg.switch_log_odds)
+        self.tracker = ModeTracker(
+            cfg.mode_window_m, cfg.switch_frames, cfg.switch_log_odds, self.correlation_length_m
+        )
         self._reset()
 
     # ------------------------------------------------------------------ set-up
@@ -281,6 +283,9 @@ class ParticleFilterLocalizer(Localizer):
         self._injected = 0.0
         self._track_llr = 0.0  # running log odds tracking vs lost (calibrated likelihood)
         self._z = np.zeros(cfg.n_particles)  # standardised similarity of the last update
+        self._fixed = False  # a confident fix (or a start prior) anchors the odometry bound
+        self._since_fix_m = 0.0  # distance driven since the last confident fix [m]
+        self._since_inject_m = 0.0  # ... since the kidnap prior was last placed [m]
 
     def initialise_global(self) -> None:
         """Spread the particles uniformly over the map (and the lateral range in 2D)."""
@@ -295,6 +300,7 @@ class ParticleFilterLocalizer(Localizer):
         if not isinstance(prior, Prior):
             raise TypeError(f"prior must be a Prior, got {type(prior).__name__}")
         self._clear_history()
+        self._fixed = True  # the prior is the first fix
         n = self.config.n_particles
         self._s = np.clip(self.rng.normal(prior.position_m, prior.std_m, n), self._p0, self._p1)
         if self.config.mode == "2d":
@@ -411,6 +417,8 @@ class ParticleFilterLocalizer(Localizer):
 
     def _predict(self, ds: float) -> None:
         cfg, n = self.config, self.config.n_particles
+        self._since_fix_m += abs(ds)
+        self._since_inject_m += abs(ds)
         std = cfg.motion_noise_frac * abs(ds) + cfg.motion_noise_floor_m
         self._s += self._k * ds + std * self.rng.standard_normal(n)
         if cfg.odometry_scale_walk > 0 and cfg.odometry_scale_std > 0:
@@ -572,6 +580,9 @@ class ParticleFilterLocalizer(Localizer):
         self._s = self._s[keep]
         self._u = self._u[keep]
         self._k = self._k[keep]
+        kidnap_mass = min(0.5, cfg.kidnap_rate_per_m * self._since_inject_m)
+        if cfg.kidnap_rate_per_m > 0 and kidnap_mass <= 0.0:
+            p_inject = 0.0  # no distance driven, no prior mass for a jump
         if p_inject > 0.0:
             fresh = np.flatnonzero(self.rng.random(n) < p_inject)
             self._s[fresh] = self.rng.uniform(self._p0, self._p1, len(fresh))
@@ -579,7 +590,15 @@ class ParticleFilterLocalizer(Localizer):
             self._k[fresh] = self._draw_scale(len(fresh))
             self._injected = len(fresh) / n
         self._log_w = np.full(n, -math.log(n))
-        if p_inject > 0.0 and cfg.injection_log_penalty > 0:
+        if p_inject > 0.0 and cfg.kidnap_rate_per_m > 0 and 0 < len(fresh) < n:
+            # Jump-Markov prior: the injected particles are importance samples of
+            # "a kidnapping happened in the last d metres" (prior mass rate x d),
+            # the others of "no jump" (the rest). Their number only sets how
+            # densely the map is searched, not how much the hypothesis weighs.
+            self._log_w[:] = math.log1p(-kidnap_mass) - math.log(n - len(fresh))
+            self._log_w[fresh] = math.log(kidnap_mass) - math.log(len(fresh))
+            self._since_inject_m = 0.0
+        elif p_inject > 0.0 and cfg.injection_log_penalty > 0:
             # An injected particle is a kidnapping hypothesis: it starts this many nats
             # below a tracked one and must out-score the tracked mode over several
             # frames (each frame's evidence is capped) before it carries weight.
@@ -607,7 +626,12 @@ class ParticleFilterLocalizer(Localizer):
             d = s - position
             mode = Mode(position, float(np.sqrt(np.dot(w, d * d))), 1.0)
         else:
-            mode = self.tracker.update(s, w, ds, float(centres[0]))
+            radius = (
+                cfg.mode_window_m + cfg.drift_bound_frac * self._since_fix_m
+                if self._fixed
+                else math.inf
+            )
+            mode = self.tracker.update(s, w, ds, float(centres[0]), radius)
             position = mode.centre_m
         near = np.abs(s - position) <= cfg.mode_window_m
         if cfg.estimator == "mean" or not near.any():
@@ -641,6 +665,8 @@ class ParticleFilterLocalizer(Localizer):
         self._confident = (
             self._tight and ratio >= cfg.confident_min_ratio and self._track_llr >= 0.0
         )
+        if self._confident:
+            self._fixed, self._since_fix_m, self._since_inject_m = True, 0.0, 0.0
         index = self._nearest_frame(np.array([position]))[0]
         candidates = np.concatenate([[index], self._nearest_frame(centres[1:])]).astype(np.int64)
         z_mean = float(np.dot(w, self._z)) if rejected is None else 0.0

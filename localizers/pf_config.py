@@ -107,9 +107,29 @@ class ParticleFilterConfig:
         ... for at least this many consecutive updates (a persistent drop of
         the mean likelihood, not one bad frame). 1 is Thrun's scheme.
     injection_log_penalty : float
-        Injected particles start this many nats below a tracked particle's
-        weight [nats] (>= 0; 0 is Thrun's equal weights), so that they must
-        out-score the tracked mode over several frames before they matter.
+        Only with ``kidnap_rate_per_m = 0``: injected particles start this many
+        nats below a tracked particle's weight [nats] (>= 0; 0 is Thrun's
+        equal weights).
+    kidnap_rate_per_m : float
+        Prior rate of a kidnapping (a jump the odometry did not see) per metre
+        driven [1/m] (>= 0), the jump probability of a jump-Markov motion
+        model (Probabilistic Robotics ch. 8.3.5 treats injection as this
+        model's sampling). Injected particles are importance samples of the
+        kidnap hypothesis: together they carry the prior mass ``min(0.5,
+        rate x d)`` of a jump within the ``d`` metres driven since the last
+        confident fix (or the last injection), whatever their number, so a
+        far-away place must earn ``log(1 / (rate d))`` nats of evidence
+        before it holds the weight. 1e-3 (one kidnapping per kilometre, far
+        more often than a real vehicle) keeps recovery within reach in weak
+        signal. 0: the fixed ``injection_log_penalty``.
+    drift_bound_frac : float
+        Odometry-consistency bound per metre driven since the last confident
+        fix [m/m] (>= 0): a mode within ``mode_window_m + drift_bound_frac x
+        d`` of the tracked one is odometry drift (3 sigma of a 1 % odometer:
+        0.03) and may take over by the ordinary switch rule; a mode further
+        away is a kidnap hypothesis and must outweigh the whole drift region
+        (see ``switch_log_odds``) for at least one correlation length of
+        driving as well as ``switch_frames`` updates.
     injection_mode_weight : float
         Inject only while the tracked mode holds at least this fraction of the
         weight, in [0, 1] (0: always). Once the cloud already carries this much
@@ -198,6 +218,8 @@ class ParticleFilterConfig:
     injection_ratio: float = 0.3
     injection_persist: int = 5
     injection_log_penalty: float = 3.0
+    kidnap_rate_per_m: float = 1e-3
+    drift_bound_frac: float = 0.03
     injection_mode_weight: float = 0.9
     snr_gate: bool = True
     estimator: Literal["mode", "mean"] = "mode"
@@ -346,6 +368,8 @@ _NON_NEGATIVE = (
     "lateral_noise_frac",
     "lateral_noise_floor_m",
     "injection_log_penalty",
+    "kidnap_rate_per_m",
+    "drift_bound_frac",
     "switch_log_odds",
     "correlation_length_m",
 )

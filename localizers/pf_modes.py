@@ -77,18 +77,42 @@ class ModeTracker:
         the weight since it was adopted). A mode that never held the majority,
         such as the first pick from a global start, is left as soon as another
         outweighs it.
+    persist_m : float
+        A *far* mode (beyond the ``radius_m`` given to :meth:`update`) must
+        keep outweighing the tracked mode's whole drift region over at least
+        this distance driven [m] (one correlation length of the evidence, so
+        one stretch of look-alike ground cannot do it) before the estimate
+        jumps there.
+
+    Notes
+    -----
+    Odometry consistency: with odometry good to a fraction ``f`` of the
+    distance ``d`` driven since the last confident fix, the vehicle is within
+    ``radius_m ~ 3 f d`` of the dead-reckoned tracked mode unless it was
+    kidnapped. A rival mode within that radius is drift and competes with the
+    tracked window alone. A rival beyond it is a kidnap hypothesis: it
+    competes with all the weight within ``radius_m`` (every drift hypothesis
+    together) and must win by the same odds, for longer.
     """
 
-    def __init__(self, window_m: float, switch_frames: int, switch_log_odds: float = 0.0) -> None:
+    def __init__(
+        self,
+        window_m: float,
+        switch_frames: int,
+        switch_log_odds: float = 0.0,
+        persist_m: float = 0.0,
+    ) -> None:
         self.window_m = window_m
         self.switch_frames = switch_frames
         self.switch_log_odds = switch_log_odds
+        self.persist_m = persist_m
         self.reset()
 
     def reset(self) -> None:
         """Forget the tracked mode."""
         self.centre: float | None = None
         self.challenged = 0  # consecutive frames the tracked mode was outweighed
+        self.challenged_m = 0.0  # ... and the distance driven meanwhile [m]
         self.established = False  # the tracked mode held the majority since it was adopted
         self.switched = False  # the last update moved the estimate to another mode
 
@@ -104,10 +128,20 @@ class ModeTracker:
         std = float(np.sqrt(np.dot(w[near], d * d) / mass))
         return Mode(centre, std, mass / float(w.sum()))
 
-    def update(self, s: NDArray, w: NDArray, moved_m: float, best_centre: float) -> Mode:
+    def update(
+        self,
+        s: NDArray,
+        w: NDArray,
+        moved_m: float,
+        best_centre: float,
+        radius_m: float = math.inf,
+    ) -> Mode:
         """The tracked mode after the vehicle moved ``moved_m`` [m].
 
-        ``best_centre`` is the centre of the heaviest bin (see :func:`heaviest_bins`).
+        ``best_centre`` is the centre of the heaviest bin (see
+        :func:`heaviest_bins`); ``radius_m`` [m] is the odometry-consistency
+        radius around the tracked mode (``inf``: every mode is drift, as
+        before the first fix).
         """
         best = self.mode_at(s, w, best_centre)
         self.switched = False
@@ -115,15 +149,28 @@ class ModeTracker:
             self.centre = best.centre_m
             return best
         tracked = self.mode_at(s, w, self.centre + moved_m)
-        same = abs(best.centre_m - tracked.centre_m) <= self.window_m
+        gap = abs(best.centre_m - tracked.centre_m)
+        far = gap > radius_m
         self.established = self.established or tracked.weight > 0.5
         odds = math.exp(self.switch_log_odds) if self.established else 1.0
-        if same or best.weight <= odds * tracked.weight:
-            self.challenged = 0
+        rival = tracked.weight
+        if far:  # a kidnap hypothesis against every drift hypothesis together
+            rival = float(w[np.abs(s - tracked.centre_m) <= radius_m].sum()) / float(w.sum())
+        if gap <= self.window_m or best.weight <= odds * rival:
+            self.challenged, self.challenged_m = 0, 0.0
         else:
             self.challenged += 1
-        if tracked.weight <= 0.0 or self.challenged >= self.switch_frames:
-            tracked, self.challenged, self.switched = best, 0, True
+            self.challenged_m += abs(moved_m)
+        sustained = self.challenged >= self.switch_frames and (
+            not far or self.challenged_m >= self.persist_m
+        )
+        if tracked.weight <= 0.0 and far and rival > 0.0 and not sustained:
+            # The window emptied but the drift region has not: move within it, not to the rival.
+            near = np.flatnonzero(np.abs(s - tracked.centre_m) <= radius_m)
+            tracked = self.mode_at(s, w, float(s[near[np.argmax(w[near])]]))
+            self.switched = True
+        elif tracked.weight <= 0.0 or sustained:
+            tracked, self.challenged, self.challenged_m, self.switched = best, 0, 0.0, True
             self.established = False
         self.centre = tracked.centre_m
         return tracked
