@@ -282,6 +282,8 @@ class ParticleFilterLocalizer(Localizer):
         self._tracked_weight = 1.0  # weight of the tracked mode at the last estimate
         self._injected = 0.0
         self._track_llr = 0.0  # running log odds tracking vs lost (calibrated likelihood)
+        self._track_llr_fast = 0.0  # ... averaged over fewer frames (confident needs both >= 0)
+        self._tracking_m = 0.0  # distance driven since the lost detector last said "lost" [m]
         self._z = np.zeros(cfg.n_particles)  # standardised similarity of the last update
         self._fixed = False  # a confident fix (or a start prior) anchors the odometry bound
         self._since_fix_m = 0.0  # distance driven since the last confident fix [m]
@@ -486,7 +488,8 @@ class ParticleFilterLocalizer(Localizer):
         z, _, _ = standardise_similarity(sim, self._background_similarity())
         self._z = z
         kappa = min(1.0, max(cfg.min_evidence_weight, abs(ds) / self.correlation_length_m))
-        return log_likelihood(z, self.snr.value, cfg.outlier_prob, cfg.max_log_lr), kappa
+        m = self.snr_ref.value if cfg.reference_snr_weights else self.snr.value
+        return log_likelihood(z, m, cfg.outlier_prob, cfg.max_log_lr), kappa
 
     def _reweight(self, sim: NDArray[np.float64], ds: float) -> bool:
         """Multiply in the likelihood (log domain); ``False`` if the weights degenerate."""
@@ -505,7 +508,11 @@ class ParticleFilterLocalizer(Localizer):
             # estimate) against "lost" (z ~ N(0, 1)), per frame m z - m^2 / 2.
             m = self.snr_ref.value if cfg.snr_gate else self.snr.value
             z_pred = float(np.dot(np.exp(log_w_prev), self._z))
-            self._track_llr += cfg.lost_rate * (m * z_pred - 0.5 * m * m - self._track_llr)
+            llr = m * z_pred - 0.5 * m * m
+            self._track_llr += cfg.lost_rate * (llr - self._track_llr)
+            self._track_llr_fast += cfg.lost_fast_rate * (llr - self._track_llr_fast)
+            lost_now = self._track_llr < 0.0 or self._track_llr_fast < 0.0
+            self._tracking_m = 0.0 if lost_now else self._tracking_m + abs(ds)
             # Untempered predictive likelihood for w_slow / w_fast: the surprise of
             # this frame, whatever its weight in the posterior.
             log_norm = _logsumexp(log_w_prev + log_lik)
@@ -662,9 +669,17 @@ class ParticleFilterLocalizer(Localizer):
             and mode.std_m <= cfg.confident_std_m
             and mode.weight >= cfg.confident_mode_weight
         )
-        self._confident = (
-            self._tight and ratio >= cfg.confident_min_ratio and self._track_llr >= 0.0
+        # Confident also needs the tracked mode to agree with the recent evidence:
+        # the lost detector (slow and fast) says "tracking", and has said so over
+        # confirm_m of driving (a kidnapped cloud is still tight for a few frames,
+        # and a wrong place can look right for a frame or two).
+        consistent = cfg.likelihood != "calibrated" or (
+            self._track_llr >= 0.0
+            and self._track_llr_fast >= 0.0
+            and self._tracking_m >= cfg.confirm_m
+            and self.tracker.challenged == 0
         )
+        self._confident = self._tight and ratio >= cfg.confident_min_ratio and consistent
         if self._confident:
             self._fixed, self._since_fix_m, self._since_inject_m = True, 0.0, 0.0
         index = self._nearest_frame(np.array([position]))[0]

@@ -56,6 +56,11 @@ class ParticleFilterConfig:
         Running-mean rate of ``m`` per update in which one tight mode holds the weight, in (0, 1].
     outlier_prob : float
         Probability ``eps`` that a scan is a random measurement, in (0, 1).
+        0.5: these scans are often uninformative (rain, another lane), and a
+        place that does not look right is then no evidence against it; what
+        moves the weights is a place that looks right (``log LR > 0``). A
+        small ``eps`` lets the least-wrong of many uninformative places win
+        by chance (the lane change on 3 of 10 worlds with 0.05).
     max_log_lr : float
         Cap on one frame's log likelihood ratio [nats].
     correlation_length_m : float
@@ -67,7 +72,23 @@ class ParticleFilterConfig:
         Least exponent of a frame (standstill), in (0, 1].
     lost_rate : float
         Rate of the running log odds "tracking vs lost" per update, in (0, 1];
-        an estimate is confident only while they are >= 0.
+        an estimate is confident only while they are >= 0 ...
+    lost_fast_rate : float
+        ... and so is a faster running mean of the same log odds (this rate
+        per update, in (0, 1]), which turns within a frame or two of a
+        kidnapping ...
+    confirm_m : float
+        ... and both have said "tracking" over at least this distance driven
+        [m] (>= 0; default 8 m, the along-track correlation length of the
+        similarity measured on these maps), and no other mode is challenging
+        the tracked one.
+    reference_snr_weights : bool
+        The weights use the reference SNR (``snr_ref``, learnt only while the
+        lost detector favours tracking) instead of the SNR learnt at every
+        tight update. With a kidnapped but tight cloud the latter learns that
+        the true place looks like a wrong one and flattens the evidence that
+        would recover it; a stretch of uninformative scans (lane change) is
+        left to ``outlier_prob`` and the odometry-consistency prior.
     motion_noise_frac : float
         Along-track noise standard deviation per metre driven [m/m].
     motion_noise_floor_m : float
@@ -119,9 +140,10 @@ class ParticleFilterConfig:
         rate x d)`` of a jump within the ``d`` metres driven since the last
         confident fix (or the last injection), whatever their number, so a
         far-away place must earn ``log(1 / (rate d))`` nats of evidence
-        before it holds the weight. 1e-3 (one kidnapping per kilometre, far
-        more often than a real vehicle) keeps recovery within reach in weak
-        signal. 0: the fixed ``injection_log_penalty``.
+        before it holds the weight. 0.01 (one kidnapping per 100 m, far more
+        often than a real vehicle) keeps recovery within reach in snow (1e-3
+        left 4 of 16 kidnaps unrecovered on the tuning worlds). 0: the fixed
+        ``injection_log_penalty``.
     drift_bound_frac : float
         Odometry-consistency bound per metre driven since the last confident
         fix [m/m] (>= 0): a mode within ``mode_window_m + drift_bound_frac x
@@ -196,11 +218,14 @@ class ParticleFilterConfig:
     snr_min: float = 0.5
     snr_max: float = 4.0
     snr_rate: float = 0.02
-    outlier_prob: float = 0.05
+    outlier_prob: float = 0.5
     max_log_lr: float = 2.0
     correlation_length_m: float = 0.0
     min_evidence_weight: float = 0.02
     lost_rate: float = 0.2
+    lost_fast_rate: float = 0.5
+    confirm_m: float = 8.0
+    reference_snr_weights: bool = True
     motion_noise_frac: float = 0.05
     motion_noise_floor_m: float = 0.01
     odometry_scale_std: float = 0.01
@@ -218,7 +243,7 @@ class ParticleFilterConfig:
     injection_ratio: float = 0.3
     injection_persist: int = 5
     injection_log_penalty: float = 3.0
-    kidnap_rate_per_m: float = 1e-3
+    kidnap_rate_per_m: float = 0.01
     drift_bound_frac: float = 0.03
     injection_mode_weight: float = 0.9
     snr_gate: bool = True
@@ -284,7 +309,10 @@ class ParticleFilterConfig:
             "0 < alpha_slow < alpha_fast <= 1",
         )
         _require(self.estimator in ("mode", "mean"), "estimator", self.estimator, "mode or mean")
-        _require(isinstance(self.snr_gate, bool), "snr_gate", self.snr_gate, "True or False")
+        for name in ("snr_gate", "reference_snr_weights"):
+            _require(
+                isinstance(getattr(self, name), bool), name, getattr(self, name), "True or False"
+            )
 
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> ParticleFilterConfig:
@@ -370,6 +398,7 @@ _NON_NEGATIVE = (
     "injection_log_penalty",
     "kidnap_rate_per_m",
     "drift_bound_frac",
+    "confirm_m",
     "switch_log_odds",
     "correlation_length_m",
 )
@@ -387,6 +416,7 @@ _UNIT_RANGES = {
     "dense_fraction": "(0, 1]",
     "min_evidence_weight": "(0, 1]",
     "lost_rate": "(0, 1]",
+    "lost_fast_rate": "(0, 1]",
 }
 
 
