@@ -671,12 +671,12 @@ class ParticleFilterLocalizer(Localizer):
         )
         # Confident also needs the tracked mode to agree with the recent evidence:
         # the lost detector (slow and fast) says "tracking", and has said so over
-        # confirm_m of driving (a kidnapped cloud is still tight for a few frames,
+        # confirm_lengths correlation lengths of driving (a kidnapped cloud is still tight for a few frames,
         # and a wrong place can look right for a frame or two).
         consistent = cfg.likelihood != "calibrated" or (
             self._track_llr >= 0.0
             and self._track_llr_fast >= 0.0
-            and self._tracking_m >= cfg.confirm_m
+            and self._tracking_m >= cfg.confirm_lengths * self.correlation_length_m
             and self.tracker.challenged == 0
         )
         self._confident = self._tight and ratio >= cfg.confident_min_ratio and consistent

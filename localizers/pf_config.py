@@ -77,11 +77,11 @@ class ParticleFilterConfig:
         ... and so is a faster running mean of the same log odds (this rate
         per update, in (0, 1]), which turns within a frame or two of a
         kidnapping ...
-    confirm_m : float
-        ... and both have said "tracking" over at least this distance driven
-        [m] (>= 0; default 8 m, the along-track correlation length of the
-        similarity measured on these maps), and no other mode is challenging
-        the tracked one.
+    confirm_lengths : float
+        ... and both have said "tracking" over at least this many correlation
+        lengths of driving (``correlation_length_m``; >= 0, 0: off; about 8 m
+        per length on the simulated 4-lane worlds), and no other mode is
+        challenging the tracked one.
     reference_snr_weights : bool
         The weights use the reference SNR (``snr_ref``, learnt only while the
         lost detector favours tracking) instead of the SNR learnt at every
@@ -224,7 +224,7 @@ class ParticleFilterConfig:
     min_evidence_weight: float = 0.02
     lost_rate: float = 0.2
     lost_fast_rate: float = 0.5
-    confirm_m: float = 8.0
+    confirm_lengths: float = 1.0
     reference_snr_weights: bool = True
     motion_noise_frac: float = 0.05
     motion_noise_floor_m: float = 0.01
@@ -398,7 +398,7 @@ _NON_NEGATIVE = (
     "injection_log_penalty",
     "kidnap_rate_per_m",
     "drift_bound_frac",
-    "confirm_m",
+    "confirm_lengths",
     "switch_log_odds",
     "correlation_length_m",
 )

@@ -19,6 +19,7 @@ GRID_M = 0.05  # texture grid along track [m]
 GRID_Y_M = ARRAY_M / CHANNELS / 3  # texture grid across track [m]
 MAP_STEP_M = 0.1  # map frame spacing [m]
 MAP_LENGTH_M = 60.0
+LOOK_N = 30  # scans (6 m) of the far look-alike stretch
 
 
 class SyntheticGround:
@@ -136,11 +137,12 @@ def test_recovers_from_kidnapping(ground, prior_map) -> None:
     err = errors(est, true)
     assert err[20:100].max() < 0.3
     assert err[100] > 10.0  # kidnapped
-    # recovered within 50 scans: injection waits for a persistent drop and the
-    # injected particles must out-score the tracked mode first; the decorrelated
-    # (tempered) evidence then tightens the cloud over tens of scans
-    assert err[150:].max() < 0.3
-    assert err[150:].mean() < 0.25
+    # recovered within 60 scans: injection waits for a persistent drop, the
+    # injected particles carry only the jump prior (kidnap_rate_per_m x distance)
+    # and the far mode must outweigh the whole drift region over one correlation
+    # length before the estimate jumps; the tempered evidence then tightens it
+    assert err[160:].max() < 0.3
+    assert err[160:].mean() < 0.25
     assert err[180:].mean() < 0.2
     # it is the random-particle injection of augmented MCL that recovers
     lost = errors(make_pf(prior_map, max_injection=0.0).localize(scans, odo), true)
@@ -232,7 +234,9 @@ def test_lossy_projection_still_converges_and_recovers(ground, prior_map) -> Non
 
 
 def test_projection_while_spread_exact_once_converged(ground, prior_map) -> None:
-    scans, odo, true = drive(ground, np.full(40, 0.15), start_m=20.0)
+    # 60 scans: with outlier_prob 0.5 a wrong place loses at most log 2 nats per
+    # independent frame, so the cloud collapses (resamples) later than before
+    scans, odo, true = drive(ground, np.full(60, 0.15), start_m=20.0)
     pf = make_pf(prior_map)
     assert 0 < pf.matcher.basis.shape[1] <= 128 and pf.matcher.energy > 0.99
     used = []
@@ -386,6 +390,11 @@ def test_descriptor_type_is_checked(prior_map) -> None:
         ({"snr_init": 9.0}, "snr_init"),
         ({"likelihood": "exact"}, "likelihood"),
         ({"injection_log_penalty": -1.0}, "injection_log_penalty"),
+        ({"kidnap_rate_per_m": -0.01}, "kidnap_rate_per_m"),
+        ({"drift_bound_frac": float("inf")}, "drift_bound_frac"),
+        ({"confirm_lengths": -1.0}, "confirm_lengths"),
+        ({"lost_fast_rate": 0.0}, "lost_fast_rate"),
+        ({"reference_snr_weights": 1}, "reference_snr_weights"),
     ],
 )
 def test_config_validation(changes: dict, match: str) -> None:
@@ -425,3 +434,41 @@ def test_2d_shift_similarity_matches_brute_force(prior_map) -> None:
                 pairs = [(c + k, c) for c in range(CHANNELS) if 0 <= c + k < CHANNELS]
                 want = np.mean([frames[t, cm] @ query[lag, cq] for cm, cq in pairs])
                 assert got[t, lag, k + k_max] == pytest.approx(want, abs=1e-5)
+
+
+def look_alike_run(ground, prior_map):
+    """A run started at the truth whose scans 60-89 (6 m) come from a place 30 m ahead.
+
+    Without the odometry-consistency prior (pf2's filter) the estimate jumps there:
+    12.6x the bound of 2 m + 2 % of the distance driven.
+    """
+    scans, odo, true = drive(ground, np.full(160, 0.2), start_m=5.0, seed=4)
+    elsewhere, _, _ = drive(ground, np.full(LOOK_N, 0.2), start_m=true[60] + 30.0, seed=5)
+    scans[60 : 60 + LOOK_N] = elsewhere
+    return scans, odo, true
+
+
+def test_a_far_look_alike_for_a_while_does_not_move_the_estimate(ground, prior_map) -> None:
+    scans, odo, true = look_alike_run(ground, prior_map)
+    pf = make_pf(prior_map, prior=None)
+    pf.prior = Prior(position_m=5.0, std_m=0.5)
+    est = pf.localize(scans, odo)
+    err = errors(est, true)
+    driven = np.cumsum(np.abs(odo[:, 0]))
+    assert np.all(err <= 2.0 + 0.02 * driven)  # never beyond the odometry bound
+    assert not any(e.confident and x > 5.0 for e, x in zip(est, err, strict=True))
+    assert err[100:].max() < 0.3  # and back on the truth afterwards
+
+
+def test_kidnap_recovers_with_no_false_fix_before(ground, prior_map) -> None:
+    scans_a, odo_a, true_a = drive(ground, np.full(100, 0.2), start_m=5.0, seed=1)
+    scans_b, odo_b, true_b = drive(ground, np.full(100, 0.2), start_m=40.0, seed=2)
+    scans, odo = np.concatenate([scans_a, scans_b]), np.concatenate([odo_a, odo_b])
+    odo[100] = odo_a[99]
+    true = np.concatenate([true_a, true_b])
+    est = make_pf(prior_map).localize(scans, odo)
+    err = errors(est, true)
+    conf = np.array([e.confident for e in est])
+    fixed = np.flatnonzero(conf[100:] & (err[100:] <= 2.0))
+    assert len(fixed) and fixed[0] < 60  # recovered
+    assert not np.any(conf[100 : 100 + fixed[0]] & (err[100 : 100 + fixed[0]] > 5.0))
