@@ -671,8 +671,9 @@ class ParticleFilterLocalizer(Localizer):
         )
         # Confident also needs the tracked mode to agree with the recent evidence:
         # the lost detector (slow and fast) says "tracking", and has said so over
-        # confirm_lengths correlation lengths of driving (a kidnapped cloud is still tight for a few frames,
-        # and a wrong place can look right for a frame or two).
+        # confirm_lengths correlation lengths of driving (a kidnapped cloud is
+        # still tight for a few frames, and a wrong place can look right for a
+        # frame or two).
         consistent = cfg.likelihood != "calibrated" or (
             self._track_llr >= 0.0
             and self._track_llr_fast >= 0.0

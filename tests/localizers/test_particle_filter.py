@@ -450,7 +450,7 @@ def look_alike_run(ground, prior_map):
 
 def test_a_far_look_alike_for_a_while_does_not_move_the_estimate(ground, prior_map) -> None:
     scans, odo, true = look_alike_run(ground, prior_map)
-    pf = make_pf(prior_map, prior=None)
+    pf = make_pf(prior_map)
     pf.prior = Prior(position_m=5.0, std_m=0.5)
     est = pf.localize(scans, odo)
     err = errors(est, true)
