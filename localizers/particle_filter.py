@@ -202,6 +202,11 @@ class ParticleFilterLocalizer(Localizer):
         )
         self._background = background_indices(len(self.map_positions), cfg.n_background)
         self._background_rows = np.ascontiguousarray(self.matcher._flat[self._background])
+        self._background_proj = (
+            None
+            if self.matcher.basis is None
+            else np.ascontiguousarray(self.matcher._proj_flat[self._background])
+        )
         self.snr = SnrEstimator(cfg.snr_init, cfg.snr_min, cfg.snr_max, cfg.snr_rate)
         # The SNR the lost detector compares with: learnt only while it favours tracking.
         self.snr_ref = SnrEstimator(cfg.snr_init, cfg.snr_min, cfg.snr_max, cfg.snr_rate)
@@ -466,10 +471,16 @@ class ParticleFilterLocalizer(Localizer):
 
         Mean over the lags at each frame's own position (lags are compared
         ``back`` metres earlier, which for the background is simply another
-        wrong place); shape ``(n_background * S,)``.
+        wrong place); shape ``(n_background * S,)``. In the space the particles'
+        similarity was taken in: the PCA projection while they are spread (so
+        the standardisation matches, and it costs ``k`` instead of ``D`` per
+        frame), the exact descriptors otherwise.
         """
         m = self.matcher
-        table = m.match(self._background_rows, m.hist_desc[: m.n_hist])  # (nb, L, S)
+        if m.last_projected and self._background_proj is not None:
+            table = m.match(self._background_proj, m._projected_history())
+        else:
+            table = m.match(self._background_rows, m.hist_desc[: m.n_hist])  # (nb, L, S)
         return table.mean(axis=1).ravel()
 
     # ------------------------------------------------------------------ weights

@@ -56,7 +56,12 @@ def heaviest_bins(
     bins = np.clip(((s - p0) / bin_m).astype(np.intp), 0, n_bins - 1)
     mass = np.bincount(bins, weights=w, minlength=n_bins)
     smooth = np.convolve(mass, np.ones(3), mode="same")
-    order = np.argsort(-smooth, kind="stable")[:k]
+    if k < len(smooth):  # the k heaviest without sorting every bin; ties to the lower index
+        kth = np.partition(smooth, len(smooth) - k)[len(smooth) - k]
+        top = np.flatnonzero(smooth >= kth)
+        order = top[np.argsort(-smooth[top], kind="stable")[:k]]
+    else:
+        order = np.argsort(-smooth, kind="stable")[:k]
     return p0 + (order + 0.5) * bin_m, smooth[order]
 
 
