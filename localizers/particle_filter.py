@@ -53,7 +53,6 @@ which drops only the product of the parts the subspace discards; see
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import NDArray
@@ -63,6 +62,8 @@ from lgpr_common.limits import check_count
 from localizers.base import ODOMETRY_WIDTH, Estimate, Localizer, check_odometry, check_scan
 from localizers.descriptors import Descriptor, get_descriptor
 from localizers.pf_config import ParticleFilterConfig, Prior
+from localizers.pf_estimate import ParticleEstimate
+from localizers.pf_inputs import check_positions, require_odometry, unusable
 from localizers.pf_likelihood import (
     SnrEstimator,
     background_indices,
@@ -79,37 +80,6 @@ __all__ = ["ParticleEstimate", "ParticleFilterConfig", "ParticleFilterLocalizer"
 
 #: Fraction of the weight the tracked mode must hold for its own interval to be reported.
 _MODE_INTERVAL_WEIGHT = 0.95
-
-
-@dataclass(frozen=True)
-class ParticleEstimate(Estimate):
-    """An :class:`~localizers.base.Estimate` with the particle filter's uncertainty.
-
-    Attributes
-    ----------
-    mode_weight : float
-        Fraction of the particle weight in the tracked mode (the estimate).
-    std_m : float
-        Along-track standard deviation of the tracked mode [m].
-    interval_m : tuple[float, float]
-        95 % interval of the along-track position [m]: of the tracked mode when
-        it holds at least 95 % of the weight, of the whole cloud otherwise.
-    scan_rejected : str | None
-        Why the scan was not used (``"non-finite"``, ``"constant"``), else ``None``.
-        A rejected scan does not change the belief beyond the odometry motion.
-    diagnostics : dict[str, float]
-        ``snr`` (match SNR ``m``), ``weight_ratio`` (``w_fast / w_slow``),
-        ``injected`` (fraction of particles replaced), ``z_mean`` (weighted
-        mean standardised similarity), ``switched`` (1.0 if the estimate moved
-        to another mode at this update), ``track_llr`` (running log odds that
-        the filter is tracking rather than lost; confident needs it >= 0).
-    """
-
-    mode_weight: float = 1.0
-    std_m: float = 0.0
-    interval_m: tuple[float, float] = (math.nan, math.nan)
-    scan_rejected: str | None = None
-    diagnostics: dict[str, float] = field(default_factory=dict)
 
 
 class ParticleFilterLocalizer(Localizer):
@@ -181,7 +151,7 @@ class ParticleFilterLocalizer(Localizer):
             raise ConfigError(
                 f"map scans must be (n_map, channels, samples), got shape {map_scans.shape}"
             )
-        self.map_positions = _check_positions(map_positions, len(map_scans))
+        self.map_positions = check_positions(map_positions, len(map_scans))
         self.scan_shape = (int(map_scans.shape[1]), int(map_scans.shape[2]))
         self._set_geometry()
         raw = self._describe(map_scans)  # (n_map, D) or (n_map, C, d1)
@@ -347,9 +317,9 @@ class ParticleFilterLocalizer(Localizer):
         """One query scan and its odometry; a NaN/Inf or constant scan is flagged, not used."""
         arr = np.asarray(scan)
         if arr.shape == self.scan_shape:
-            reason = _unusable(arr)
+            reason = unusable(arr)
             if reason is not None:
-                return self._skip(_require_odometry(odometry), reason)
+                return self._skip(require_odometry(odometry), reason)
         return super().update(scan, odometry)  # type: ignore[return-value]
 
     def localize(self, scans: NDArray, odometry: NDArray | None = None) -> list[Estimate]:
@@ -366,7 +336,7 @@ class ParticleFilterLocalizer(Localizer):
         return super().localize(scans, odometry)
 
     def _update(self, scan: NDArray[np.float32], odometry: NDArray | None) -> ParticleEstimate:
-        ds = _require_odometry(odometry)
+        ds = require_odometry(odometry)
         return self._step(self._describe(scan[None])[0], ds)
 
     def update_descriptor(self, query_descriptor: NDArray, odometry: NDArray) -> ParticleEstimate:
@@ -386,7 +356,7 @@ class ParticleFilterLocalizer(Localizer):
                 f"query descriptor has shape {q.shape} but the map's are {self.descriptor_shape}"
             )
         ds = float(check_odometry(odometry)[0])
-        reason = _unusable(q)
+        reason = unusable(q)
         if reason is not None:
             return self._skip(ds, reason)
         return self._step(q, ds)
@@ -734,34 +704,3 @@ def _logsumexp(x: NDArray[np.float64]) -> float:
     if not math.isfinite(top):
         return top
     return top + math.log(float(np.exp(x - top).sum()))
-
-
-def _check_positions(positions: NDArray, n_map: int) -> NDArray[np.float64]:
-    p = np.asarray(positions, dtype=np.float64)
-    if p.shape != (n_map,):
-        raise ConfigError(f"map positions must have shape ({n_map},), got {p.shape}")
-    if n_map < 2:
-        raise ConfigError(f"the map needs at least 2 frames, got {n_map}")
-    if not np.all(np.isfinite(p)) or np.any(np.diff(p) <= 0):
-        raise ConfigError("map positions must be finite and strictly increasing [m]")
-    return p
-
-
-def _require_odometry(odometry: NDArray | None) -> float:
-    """``delta_distance_m`` of a checked odometry vector; a clear error when it is missing."""
-    if odometry is None:
-        raise ConfigError(
-            "ParticleFilterLocalizer needs odometry [delta_distance_m, delta_yaw_rad] "
-            "with every scan ([0, 0] for the first)"
-        )
-    return float(check_odometry(odometry)[0])
-
-
-def _unusable(x: NDArray) -> str | None:
-    """Why a scan or descriptor carries no information: ``"non-finite"``, ``"constant"``."""
-    if not np.all(np.isfinite(x)):
-        return "non-finite"
-    flat = np.asarray(x).ravel()
-    if flat.size == 0 or np.all(flat == flat[0]):
-        return "constant"
-    return None
