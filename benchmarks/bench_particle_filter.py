@@ -70,7 +70,10 @@ N_MAP = 10_000  # map frames
 FRAME_M = 0.1  # map frame spacing [m]
 CHANNELS, SAMPLES = 11, 369
 N_PARTICLES = 2_000
-N_CONVERGE, N_TRACK, N_KIDNAP = 30, 300, 100  # updates in each part of the query run
+# Updates in each part of the query run. 300 after the kidnapping: with the odometry-
+# consistency prior a 600 m jump must earn log(1 / (kidnap_rate x d)) nats and outweigh
+# the whole drift region over one correlation length first (about 150 scans here).
+N_CONVERGE, N_TRACK, N_KIDNAP = 30, 300, 300
 N_KIDNAP_TIMED = 40  # updates after the kidnapping that are timed as the "kidnap" phase
 N_GLOBAL = 20  # timed first-updates from a global start
 STEP_M = 0.15  # distance per query scan [m]
