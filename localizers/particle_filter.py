@@ -26,7 +26,8 @@ Measurement model
     the similarity is the mean per-channel NCC over the channels that overlap
     when the array is shifted by ``u / channel_spacing`` channels
     (bilinear in frame and shift). Likelihood ``exp((ncc - 1) / temperature)``:
-    proportional to ``exp(ncc / T)`` and bounded by 1, so it never overflows.
+    proportional to ``exp(ncc / T)`` and bounded by 1, so it never overflows;
+    the default ``"calibrated"`` likelihood is :mod:`localizers.pf_likelihood`.
 Resampling and recovery
     Low-variance resampling when the effective sample size falls below
     ``resample_threshold * N``; augmented MCL (ch. 8.3.5, Table 8.3) keeps slow
@@ -38,6 +39,17 @@ Resampling and recovery
     changes of the NCC move the mean weight by orders of magnitude and keep
     injection on all the time; set it equal to ``temperature`` for Thrun's
     exact scheme.
+Odometry consistency (a jump-Markov prior)
+    With odometry good to ~1 %, the vehicle is within ``mode_window_m +
+    drift_bound_frac d`` of the dead-reckoned tracked mode, ``d`` the distance
+    since the last confident fix, unless it was kidnapped. Injected particles
+    are importance samples of the kidnap hypothesis and together carry its
+    prior mass ``min(0.5, kidnap_rate_per_m d)``, however many there are; the
+    estimate leaves for a mode beyond that radius only when it outweighs the
+    whole drift region by ``switch_log_odds`` over one correlation length
+    (:class:`localizers.pf_modes.ModeTracker`). ``confident`` also needs the
+    lost detector, slow and fast, to have said "tracking" over
+    ``confirm_lengths`` correlation lengths.
 
 The similarity is computed only against the map frames that particles touch
 (one gather + one matmul), or against the whole map with one matmul when most

@@ -121,9 +121,11 @@ def test_both_localizers_from_an_unknown_start(world) -> None:
     pf, seq = res.runs["particle_filter"].metrics, res.runs["sequence"].metrics
     # The filter's evidence is tempered by the along-track correlation and its
     # estimate leaves a mode only after another one persistently outweighs it,
-    # so it converges within about 2 m of driving (20 scans), not at once; once
+    # so it converges within about 2 m of driving (20 scans), not at once; and
+    # it is confident only once the lost detector has said "tracking" over one
+    # correlation length (first fix at 25 scans, 17-19 without that). Once
     # converged it must keep the fix.
-    assert pf.first_fix_scans is not None and pf.first_fix_scans < 25
+    assert pf.first_fix_scans is not None and pf.first_fix_scans < 35
     after = res.runs["particle_filter"].errors_m[pf.first_fix_scans :]
     assert np.mean(after <= 0.5) > 0.97 and pf.median_error_m < 0.1
     assert pf.recall_at_1 > 0.8
