@@ -26,7 +26,8 @@ Measurement model
     the similarity is the mean per-channel NCC over the channels that overlap
     when the array is shifted by ``u / channel_spacing`` channels
     (bilinear in frame and shift). Likelihood ``exp((ncc - 1) / temperature)``:
-    proportional to ``exp(ncc / T)`` and bounded by 1, so it never overflows.
+    proportional to ``exp(ncc / T)`` and bounded by 1, so it never overflows;
+    the default ``"calibrated"`` likelihood is :mod:`localizers.pf_likelihood`.
 Resampling and recovery
     Low-variance resampling when the effective sample size falls below
     ``resample_threshold * N``; augmented MCL (ch. 8.3.5, Table 8.3) keeps slow
@@ -38,6 +39,17 @@ Resampling and recovery
     changes of the NCC move the mean weight by orders of magnitude and keep
     injection on all the time; set it equal to ``temperature`` for Thrun's
     exact scheme.
+Odometry consistency (a jump-Markov prior)
+    With odometry good to ~1 %, the vehicle is within ``mode_window_m +
+    drift_bound_frac d`` of the dead-reckoned tracked mode, ``d`` the distance
+    since the last confident fix, unless it was kidnapped. Injected particles
+    are importance samples of the kidnap hypothesis and together carry its
+    prior mass ``min(0.5, kidnap_rate_per_m d)``, however many there are; the
+    estimate leaves for a mode beyond that radius only when it outweighs the
+    whole drift region by ``switch_log_odds`` over one correlation length
+    (:class:`localizers.pf_modes.ModeTracker`). ``confident`` also needs the
+    lost detector, slow and fast, to have said "tracking" over
+    ``confirm_lengths`` correlation lengths.
 
 The similarity is computed only against the map frames that particles touch
 (one gather + one matmul), or against the whole map with one matmul when most
@@ -53,7 +65,6 @@ which drops only the product of the parts the subspace discards; see
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import NDArray
@@ -63,6 +74,8 @@ from lgpr_common.limits import check_count
 from localizers.base import ODOMETRY_WIDTH, Estimate, Localizer, check_odometry, check_scan
 from localizers.descriptors import Descriptor, get_descriptor
 from localizers.pf_config import ParticleFilterConfig, Prior
+from localizers.pf_estimate import ParticleEstimate
+from localizers.pf_inputs import check_positions, require_odometry, unusable
 from localizers.pf_likelihood import (
     SnrEstimator,
     background_indices,
@@ -79,37 +92,6 @@ __all__ = ["ParticleEstimate", "ParticleFilterConfig", "ParticleFilterLocalizer"
 
 #: Fraction of the weight the tracked mode must hold for its own interval to be reported.
 _MODE_INTERVAL_WEIGHT = 0.95
-
-
-@dataclass(frozen=True)
-class ParticleEstimate(Estimate):
-    """An :class:`~localizers.base.Estimate` with the particle filter's uncertainty.
-
-    Attributes
-    ----------
-    mode_weight : float
-        Fraction of the particle weight in the tracked mode (the estimate).
-    std_m : float
-        Along-track standard deviation of the tracked mode [m].
-    interval_m : tuple[float, float]
-        95 % interval of the along-track position [m]: of the tracked mode when
-        it holds at least 95 % of the weight, of the whole cloud otherwise.
-    scan_rejected : str | None
-        Why the scan was not used (``"non-finite"``, ``"constant"``), else ``None``.
-        A rejected scan does not change the belief beyond the odometry motion.
-    diagnostics : dict[str, float]
-        ``snr`` (match SNR ``m``), ``weight_ratio`` (``w_fast / w_slow``),
-        ``injected`` (fraction of particles replaced), ``z_mean`` (weighted
-        mean standardised similarity), ``switched`` (1.0 if the estimate moved
-        to another mode at this update), ``track_llr`` (running log odds that
-        the filter is tracking rather than lost; confident needs it >= 0).
-    """
-
-    mode_weight: float = 1.0
-    std_m: float = 0.0
-    interval_m: tuple[float, float] = (math.nan, math.nan)
-    scan_rejected: str | None = None
-    diagnostics: dict[str, float] = field(default_factory=dict)
 
 
 class ParticleFilterLocalizer(Localizer):
@@ -181,7 +163,7 @@ class ParticleFilterLocalizer(Localizer):
             raise ConfigError(
                 f"map scans must be (n_map, channels, samples), got shape {map_scans.shape}"
             )
-        self.map_positions = _check_positions(map_positions, len(map_scans))
+        self.map_positions = check_positions(map_positions, len(map_scans))
         self.scan_shape = (int(map_scans.shape[1]), int(map_scans.shape[2]))
         self._set_geometry()
         raw = self._describe(map_scans)  # (n_map, D) or (n_map, C, d1)
@@ -202,10 +184,17 @@ class ParticleFilterLocalizer(Localizer):
         )
         self._background = background_indices(len(self.map_positions), cfg.n_background)
         self._background_rows = np.ascontiguousarray(self.matcher._flat[self._background])
+        self._background_proj = (
+            None
+            if self.matcher.basis is None
+            else np.ascontiguousarray(self.matcher._proj_flat[self._background])
+        )
         self.snr = SnrEstimator(cfg.snr_init, cfg.snr_min, cfg.snr_max, cfg.snr_rate)
         # The SNR the lost detector compares with: learnt only while it favours tracking.
         self.snr_ref = SnrEstimator(cfg.snr_init, cfg.snr_min, cfg.snr_max, cfg.snr_rate)
-        self.tracker = ModeTracker(cfg.mode_window_m, cfg.switch_frames, cfg.switch_log_odds)
+        self.tracker = ModeTracker(
+            cfg.mode_window_m, cfg.switch_frames, cfg.switch_log_odds, self.correlation_length_m
+        )
         self._reset()
 
     # ------------------------------------------------------------------ set-up
@@ -280,7 +269,12 @@ class ParticleFilterLocalizer(Localizer):
         self._tracked_weight = 1.0  # weight of the tracked mode at the last estimate
         self._injected = 0.0
         self._track_llr = 0.0  # running log odds tracking vs lost (calibrated likelihood)
+        self._track_llr_fast = 0.0  # ... averaged over fewer frames (confident needs both >= 0)
+        self._tracking_m = 0.0  # distance driven since the lost detector last said "lost" [m]
         self._z = np.zeros(cfg.n_particles)  # standardised similarity of the last update
+        self._fixed = False  # a confident fix (or a start prior) anchors the odometry bound
+        self._since_fix_m = 0.0  # distance driven since the last confident fix [m]
+        self._since_inject_m = 0.0  # ... since the kidnap prior was last placed [m]
 
     def initialise_global(self) -> None:
         """Spread the particles uniformly over the map (and the lateral range in 2D)."""
@@ -295,6 +289,7 @@ class ParticleFilterLocalizer(Localizer):
         if not isinstance(prior, Prior):
             raise TypeError(f"prior must be a Prior, got {type(prior).__name__}")
         self._clear_history()
+        self._fixed = True  # the prior is the first fix
         n = self.config.n_particles
         self._s = np.clip(self.rng.normal(prior.position_m, prior.std_m, n), self._p0, self._p1)
         if self.config.mode == "2d":
@@ -334,9 +329,9 @@ class ParticleFilterLocalizer(Localizer):
         """One query scan and its odometry; a NaN/Inf or constant scan is flagged, not used."""
         arr = np.asarray(scan)
         if arr.shape == self.scan_shape:
-            reason = _unusable(arr)
+            reason = unusable(arr)
             if reason is not None:
-                return self._skip(_require_odometry(odometry), reason)
+                return self._skip(require_odometry(odometry), reason)
         return super().update(scan, odometry)  # type: ignore[return-value]
 
     def localize(self, scans: NDArray, odometry: NDArray | None = None) -> list[Estimate]:
@@ -353,7 +348,7 @@ class ParticleFilterLocalizer(Localizer):
         return super().localize(scans, odometry)
 
     def _update(self, scan: NDArray[np.float32], odometry: NDArray | None) -> ParticleEstimate:
-        ds = _require_odometry(odometry)
+        ds = require_odometry(odometry)
         return self._step(self._describe(scan[None])[0], ds)
 
     def update_descriptor(self, query_descriptor: NDArray, odometry: NDArray) -> ParticleEstimate:
@@ -373,7 +368,7 @@ class ParticleFilterLocalizer(Localizer):
                 f"query descriptor has shape {q.shape} but the map's are {self.descriptor_shape}"
             )
         ds = float(check_odometry(odometry)[0])
-        reason = _unusable(q)
+        reason = unusable(q)
         if reason is not None:
             return self._skip(ds, reason)
         return self._step(q, ds)
@@ -411,6 +406,8 @@ class ParticleFilterLocalizer(Localizer):
 
     def _predict(self, ds: float) -> None:
         cfg, n = self.config, self.config.n_particles
+        self._since_fix_m += abs(ds)
+        self._since_inject_m += abs(ds)
         std = cfg.motion_noise_frac * abs(ds) + cfg.motion_noise_floor_m
         self._s += self._k * ds + std * self.rng.standard_normal(n)
         if cfg.odometry_scale_walk > 0 and cfg.odometry_scale_std > 0:
@@ -456,10 +453,16 @@ class ParticleFilterLocalizer(Localizer):
 
         Mean over the lags at each frame's own position (lags are compared
         ``back`` metres earlier, which for the background is simply another
-        wrong place); shape ``(n_background * S,)``.
+        wrong place); shape ``(n_background * S,)``. In the space the particles'
+        similarity was taken in: the PCA projection while they are spread (so
+        the standardisation matches, and it costs ``k`` instead of ``D`` per
+        frame), the exact descriptors otherwise.
         """
         m = self.matcher
-        table = m.match(self._background_rows, m.hist_desc[: m.n_hist])  # (nb, L, S)
+        if m.last_projected and self._background_proj is not None:
+            table = m.match(self._background_proj, m._projected_history())
+        else:
+            table = m.match(self._background_rows, m.hist_desc[: m.n_hist])  # (nb, L, S)
         return table.mean(axis=1).ravel()
 
     # ------------------------------------------------------------------ weights
@@ -478,7 +481,8 @@ class ParticleFilterLocalizer(Localizer):
         z, _, _ = standardise_similarity(sim, self._background_similarity())
         self._z = z
         kappa = min(1.0, max(cfg.min_evidence_weight, abs(ds) / self.correlation_length_m))
-        return log_likelihood(z, self.snr.value, cfg.outlier_prob, cfg.max_log_lr), kappa
+        m = self.snr_ref.value if cfg.reference_snr_weights else self.snr.value
+        return log_likelihood(z, m, cfg.outlier_prob, cfg.max_log_lr), kappa
 
     def _reweight(self, sim: NDArray[np.float64], ds: float) -> bool:
         """Multiply in the likelihood (log domain); ``False`` if the weights degenerate."""
@@ -497,7 +501,11 @@ class ParticleFilterLocalizer(Localizer):
             # estimate) against "lost" (z ~ N(0, 1)), per frame m z - m^2 / 2.
             m = self.snr_ref.value if cfg.snr_gate else self.snr.value
             z_pred = float(np.dot(np.exp(log_w_prev), self._z))
-            self._track_llr += cfg.lost_rate * (m * z_pred - 0.5 * m * m - self._track_llr)
+            llr = m * z_pred - 0.5 * m * m
+            self._track_llr += cfg.lost_rate * (llr - self._track_llr)
+            self._track_llr_fast += cfg.lost_fast_rate * (llr - self._track_llr_fast)
+            lost_now = self._track_llr < 0.0 or self._track_llr_fast < 0.0
+            self._tracking_m = 0.0 if lost_now else self._tracking_m + abs(ds)
             # Untempered predictive likelihood for w_slow / w_fast: the surprise of
             # this frame, whatever its weight in the posterior.
             log_norm = _logsumexp(log_w_prev + log_lik)
@@ -572,6 +580,9 @@ class ParticleFilterLocalizer(Localizer):
         self._s = self._s[keep]
         self._u = self._u[keep]
         self._k = self._k[keep]
+        kidnap_mass = min(0.5, cfg.kidnap_rate_per_m * self._since_inject_m)
+        if cfg.kidnap_rate_per_m > 0 and kidnap_mass <= 0.0:
+            p_inject = 0.0  # no distance driven, no prior mass for a jump
         if p_inject > 0.0:
             fresh = np.flatnonzero(self.rng.random(n) < p_inject)
             self._s[fresh] = self.rng.uniform(self._p0, self._p1, len(fresh))
@@ -579,7 +590,15 @@ class ParticleFilterLocalizer(Localizer):
             self._k[fresh] = self._draw_scale(len(fresh))
             self._injected = len(fresh) / n
         self._log_w = np.full(n, -math.log(n))
-        if p_inject > 0.0 and cfg.injection_log_penalty > 0:
+        if p_inject > 0.0 and cfg.kidnap_rate_per_m > 0 and 0 < len(fresh) < n:
+            # Jump-Markov prior: the injected particles are importance samples of
+            # "a kidnapping happened in the last d metres" (prior mass rate x d),
+            # the others of "no jump" (the rest). Their number only sets how
+            # densely the map is searched, not how much the hypothesis weighs.
+            self._log_w[:] = math.log1p(-kidnap_mass) - math.log(n - len(fresh))
+            self._log_w[fresh] = math.log(kidnap_mass) - math.log(len(fresh))
+            self._since_inject_m = 0.0
+        elif p_inject > 0.0 and cfg.injection_log_penalty > 0:
             # An injected particle is a kidnapping hypothesis: it starts this many nats
             # below a tracked one and must out-score the tracked mode over several
             # frames (each frame's evidence is capped) before it carries weight.
@@ -607,7 +626,12 @@ class ParticleFilterLocalizer(Localizer):
             d = s - position
             mode = Mode(position, float(np.sqrt(np.dot(w, d * d))), 1.0)
         else:
-            mode = self.tracker.update(s, w, ds, float(centres[0]))
+            radius = (
+                cfg.mode_window_m + cfg.drift_bound_frac * self._since_fix_m
+                if self._fixed
+                else math.inf
+            )
+            mode = self.tracker.update(s, w, ds, float(centres[0]), radius)
             position = mode.centre_m
         near = np.abs(s - position) <= cfg.mode_window_m
         if cfg.estimator == "mean" or not near.any():
@@ -638,9 +662,20 @@ class ParticleFilterLocalizer(Localizer):
             and mode.std_m <= cfg.confident_std_m
             and mode.weight >= cfg.confident_mode_weight
         )
-        self._confident = (
-            self._tight and ratio >= cfg.confident_min_ratio and self._track_llr >= 0.0
+        # Confident also needs the tracked mode to agree with the recent evidence:
+        # the lost detector (slow and fast) says "tracking", and has said so over
+        # confirm_lengths correlation lengths of driving (a kidnapped cloud is
+        # still tight for a few frames, and a wrong place can look right for a
+        # frame or two).
+        consistent = cfg.likelihood != "calibrated" or (
+            self._track_llr >= 0.0
+            and self._track_llr_fast >= 0.0
+            and self._tracking_m >= cfg.confirm_lengths * self.correlation_length_m
+            and self.tracker.challenged == 0
         )
+        self._confident = self._tight and ratio >= cfg.confident_min_ratio and consistent
+        if self._confident:
+            self._fixed, self._since_fix_m, self._since_inject_m = True, 0.0, 0.0
         index = self._nearest_frame(np.array([position]))[0]
         candidates = np.concatenate([[index], self._nearest_frame(centres[1:])]).astype(np.int64)
         z_mean = float(np.dot(w, self._z)) if rejected is None else 0.0
@@ -681,34 +716,3 @@ def _logsumexp(x: NDArray[np.float64]) -> float:
     if not math.isfinite(top):
         return top
     return top + math.log(float(np.exp(x - top).sum()))
-
-
-def _check_positions(positions: NDArray, n_map: int) -> NDArray[np.float64]:
-    p = np.asarray(positions, dtype=np.float64)
-    if p.shape != (n_map,):
-        raise ConfigError(f"map positions must have shape ({n_map},), got {p.shape}")
-    if n_map < 2:
-        raise ConfigError(f"the map needs at least 2 frames, got {n_map}")
-    if not np.all(np.isfinite(p)) or np.any(np.diff(p) <= 0):
-        raise ConfigError("map positions must be finite and strictly increasing [m]")
-    return p
-
-
-def _require_odometry(odometry: NDArray | None) -> float:
-    """``delta_distance_m`` of a checked odometry vector; a clear error when it is missing."""
-    if odometry is None:
-        raise ConfigError(
-            "ParticleFilterLocalizer needs odometry [delta_distance_m, delta_yaw_rad] "
-            "with every scan ([0, 0] for the first)"
-        )
-    return float(check_odometry(odometry)[0])
-
-
-def _unusable(x: NDArray) -> str | None:
-    """Why a scan or descriptor carries no information: ``"non-finite"``, ``"constant"``."""
-    if not np.all(np.isfinite(x)):
-        return "non-finite"
-    flat = np.asarray(x).ravel()
-    if flat.size == 0 or np.all(flat == flat[0]):
-        return "constant"
-    return None
