@@ -54,7 +54,7 @@ from lgpr_sim.events import (
     texture_events,
 )
 from lgpr_sim.fields import Field2D
-from lgpr_sim.parallel import _map_in_order
+from lgpr_sim.parallel import _map_in_order, keep_heap
 from lgpr_sim.radar import RadarConfig
 from lgpr_sim.weather import WeatherConfig
 from lgpr_sim.world import World
@@ -141,11 +141,10 @@ def simulate_channel_scans(
     """
     dtype = np.uint8 if radar.output_dtype == "uint8" else np.float32
     out = np.empty((len(channel_su), radar.channels, radar.samples), dtype=dtype)
-    for start, scans in iter_scan_chunks(
-        world, weather, channel_su, array_axis, radar, rng, chunk=chunk, progress=progress,
-        workers=workers,
-    ):  # fmt: skip
-        out[start : start + len(scans)] = scans
+    for _ in _scan_chunks(
+        world, weather, channel_su, array_axis, radar, rng, chunk, progress, workers, out
+    ):
+        pass
     return out
 
 
@@ -168,6 +167,24 @@ def iter_scan_chunks(
     ``workers`` or on timing: every chunk draws from its own generator, seeded in
     order from ``rng``.
     """
+    yield from _scan_chunks(
+        world, weather, channel_su, array_axis, radar, rng, chunk, progress, workers, None
+    )
+
+
+def _scan_chunks(
+    world: World,
+    weather: WeatherConfig,
+    channel_su: NDArray[np.float64],
+    array_axis: NDArray[np.float64],
+    radar: RadarConfig,
+    rng: np.random.Generator,
+    chunk: int,
+    progress: bool | str,
+    workers: int | None,
+    out: NDArray | None,
+) -> Iterator[tuple[int, NDArray]]:
+    """:func:`iter_scan_chunks`; with ``out`` every chunk is rendered into it."""
     channel_su, array_axis = _check_channels(world, channel_su, array_axis, radar)
     if not isinstance(rng, np.random.Generator):
         raise TypeError(f"rng must be a numpy.random.Generator, got {type(rng).__name__}")
@@ -176,21 +193,22 @@ def iter_scan_chunks(
     n = len(channel_su)
     session = ScanSession(world, weather, radar, rng)
     starts = list(range(0, n, chunk))
+    sizes = [min(chunk, n - start) for start in starts]
     seeds = rng.integers(0, 2**63 - 1, size=len(starts))
 
-    def work(i: int) -> NDArray:
-        sl = slice(starts[i], min(starts[i] + chunk, n))
-        return session.render_checked(
-            channel_su[sl], array_axis[sl], np.random.default_rng(int(seeds[i]))
+    def work(i: int, dst: NDArray) -> None:
+        sl = slice(starts[i], starts[i] + sizes[i])
+        session.render_into(
+            channel_su[sl], array_axis[sl], np.random.default_rng(int(seeds[i])), dst
         )
 
     bar = progress_bar(total=n, unit="scan", progress=progress, default="simulate")
     workers = max(1, min(workers if workers else (os.cpu_count() or 1), 8))
     dtype = np.dtype(np.uint8 if radar.output_dtype == "uint8" else np.float32)
     slot = (chunk, radar.channels, radar.samples)
-    for start, scans in _map_in_order(work, starts, workers, slot, dtype):
+    for i, scans in _map_in_order(work, sizes, workers, slot, dtype, out):
         bar.update(len(scans))
-        yield start, scans
+        yield starts[i], scans
     bar.close()
 
 
@@ -218,9 +236,13 @@ class ScanSession:
     ) -> None:
         if not isinstance(rng, np.random.Generator):
             raise TypeError(f"rng must be a numpy.random.Generator, got {type(rng).__name__}")
+        keep_heap()
         self.world, self.weather, self.radar = world, weather, radar
         self._patchiness = Field2D(int(rng.integers(0, 2**63 - 1)), 10.0, 3.0)
         self._gain_slope = radar.range_gain_db_per_ns * float(1.0 + 0.03 * rng.standard_normal())
+        self._gain = (10.0 ** (self._gain_slope * np.maximum(radar.times_ns, 0.0) / 20.0)).astype(
+            np.float32
+        )
         self._noise = _NoiseBank(rng, radar)
         self._wavelet = radar.wavelet_spectrum().astype(np.complex64)
 
@@ -247,9 +269,22 @@ class ScanSession:
         rng: np.random.Generator,
     ) -> NDArray:
         """:meth:`render` for inputs already validated (the chunk loop's fast path)."""
-        return _simulate_chunk(
+        dtype = np.uint8 if self.radar.output_dtype == "uint8" else np.float32
+        out = np.empty((len(channel_su), self.radar.channels, self.radar.samples), dtype=dtype)
+        self.render_into(channel_su, array_axis, rng, out)
+        return out
+
+    def render_into(
+        self,
+        channel_su: NDArray[np.float64],
+        array_axis: NDArray[np.float64],
+        rng: np.random.Generator,
+        out: NDArray,
+    ) -> None:
+        """:meth:`render_checked` written into ``out`` ``(n, channels, samples)``, C-contiguous."""
+        _simulate_chunk(
             self.world, self.weather, channel_su, array_axis, self.radar, rng,
-            self._patchiness, self._wavelet, self._gain_slope, self._noise,
+            self._patchiness, self._wavelet, self._gain, self._noise, out,
         )  # fmt: skip
 
 
@@ -269,12 +304,13 @@ class _NoiseBank:
         self.bank = rng.standard_normal(shape, dtype=np.float32)
         self.bank *= np.float32(self.std)
 
-    def draw(self, rng: np.random.Generator, n_traces: int) -> NDArray[np.float32]:
+    def add_to(self, rng: np.random.Generator, traces: NDArray[np.float32]) -> None:
+        """Add one random signed bank row to each row of ``traces`` ``(n, samples)``, in place."""
         # Index i >= ROWS is row i - ROWS with its sign flipped.
-        pick = rng.integers(0, 2 * self.ROWS, size=n_traces)
+        pick = rng.integers(0, 2 * self.ROWS, size=len(traces))
         rows = np.take(self.bank, pick % self.ROWS, axis=0)
-        rows[pick >= self.ROWS] *= np.float32(-1.0)
-        return rows
+        rows *= np.where(pick >= self.ROWS, np.float32(-1.0), np.float32(1.0))[:, None]
+        traces += rows
 
 
 def _simulate_chunk(
@@ -286,9 +322,10 @@ def _simulate_chunk(
     rng: np.random.Generator,
     patchiness: Field2D,
     wavelet: NDArray[np.complex64],
-    gain_slope: float,
+    gain: NDArray[np.float32],
     noise: _NoiseBank,
-) -> NDArray:
+    out: NDArray,
+) -> None:
     k, n_ch = channel_su.shape[:2]
     s = channel_su[..., 0].ravel()
     u = channel_su[..., 1].ravel()
@@ -306,18 +343,20 @@ def _simulate_chunk(
     sc = world.scatterers_near(float(s.min()) - FOOTPRINT_POINT, float(s.max()) + FOOTPRINT_POINT)
     scatterer_events(ev, col, s, u, ax, sc, radar, coupling)
 
-    spectrum = scipy.fft.rfft(ev.impulses(), axis=1)
+    spectrum = scipy.fft.rfft(ev.impulses(), axis=1, overwrite_x=True)
     spectrum *= wavelet
-    traces = scipy.fft.irfft(spectrum, n=radar.fft_size, axis=1)[:, : radar.samples]
-    gain = (10.0 ** (gain_slope * np.maximum(radar.times_ns, 0.0) / 20.0)).astype(np.float32)
+    traces = scipy.fft.irfft(spectrum, n=radar.fft_size, axis=1, overwrite_x=True)
     jitter = 1.0 + radar.gain_jitter * rng.standard_normal((k * n_ch, 1), dtype=np.float32)
-    traces *= gain
-    traces *= jitter
-    traces += noise.draw(rng, k * n_ch)
-    traces = traces.reshape(k, n_ch, radar.samples)
     if radar.output_dtype == "uint8":
-        return np.clip(np.rint(128.0 + 127.0 * traces / FULL_SCALE), 0, 255).astype(np.uint8)
-    return traces.astype(np.float32)
+        scaled = traces[:, : radar.samples]
+    else:  # the last steps write the float32 output in place
+        scaled = out.reshape(k * n_ch, radar.samples)
+    np.multiply(traces[:, : radar.samples], gain, out=scaled)
+    scaled *= jitter
+    noise.add_to(rng, scaled)
+    if radar.output_dtype == "uint8":
+        quantised = np.clip(np.rint(128.0 + 127.0 * scaled / FULL_SCALE), 0, 255)
+        out[...] = quantised.reshape(k, n_ch, radar.samples)
 
 
 COLUMN_SPACING = 0.16  # largest along-track gap between computed columns [m]

@@ -1,8 +1,9 @@
 """Chunks of work in forked worker processes, results back through shared memory.
 
-:func:`_map_in_order` is what :func:`lgpr_sim.forward.iter_scan_chunks` uses to
-render chunks of scans on several cores (moved verbatim from ``forward.py``,
-issue 14).
+:func:`_map_in_order` is what :func:`lgpr_sim.forward.iter_scan_chunks` and
+:func:`lgpr_sim.forward.simulate_channel_scans` use to render chunks of scans on
+several cores. Each chunk is written straight into its destination: a shared
+slot in a worker, or the caller's output array when it runs in this process.
 """
 
 from __future__ import annotations
@@ -19,11 +20,17 @@ from numpy.typing import NDArray
 # Jobs handed to forked worker processes: a forked child inherits this table as it
 # was at fork time, so only (job id, chunk index) cross the process boundary, and
 # the scans come back through shared memory (one slot per chunk in flight).
-_JOBS: dict[int, tuple[Callable[[int], NDArray], NDArray]] = {}
+_JOBS: dict[int, tuple[Callable[[int, NDArray], None], list[int], NDArray]] = {}
+
+# glibc malloc settings for processes that render [bytes]: serve every chunk-sized
+# temporary from the heap, and keep up to this much free heap instead of trimming it.
+_MMAP_THRESHOLD = 32 << 20  # glibc's largest allowed value (64-bit)
+_TRIM_THRESHOLD = 256 << 20
+_heap_kept = False
 
 
 def _die_with_parent() -> None:
-    """Worker initializer: on Linux, get SIGKILL when the parent dies (even by ``kill -9``).
+    """On Linux, get SIGKILL when the parent dies (even by ``kill -9``).
 
     Without it a pool worker of a killed parent can outlive it, blocked or busy.
     """
@@ -37,47 +44,88 @@ def _die_with_parent() -> None:
         pass  # not Linux: the pool's own shutdown has to do
 
 
+def keep_heap() -> None:
+    """Stop glibc from returning a chunk's temporaries to the kernel after every chunk.
+
+    A 256-scan chunk allocates and frees tens of MB of temporaries. With glibc's
+    dynamic thresholds the process often gave that memory back (trimmed the heap
+    top or unmapped the block) after each chunk and page-faulted it in again for
+    the next: 7,000-10,000 minor faults and 10-20 ms of system time per chunk,
+    about a quarter of the chunk's own work (measured, issue 9). Fixed thresholds
+    keep up to ``_TRIM_THRESHOLD`` of free heap in the process; its peak does not
+    change. This is a process-wide allocator setting, made once, and inherited
+    by forked workers; it changes no result.
+    """
+    global _heap_kept
+    if _heap_kept:
+        return
+    _heap_kept = True
+    try:
+        import ctypes
+
+        libc = ctypes.CDLL(None)
+        libc.mallopt(-1, _TRIM_THRESHOLD)  # M_TRIM_THRESHOLD
+        libc.mallopt(-3, _MMAP_THRESHOLD)  # M_MMAP_THRESHOLD
+    except (OSError, AttributeError):
+        pass  # not glibc: its allocator has its own policy
+
+
 def _run_job(job: int, i: int) -> int:
-    work, slots = _JOBS[job]
-    scans = work(i)
-    slots[i % len(slots), : len(scans)] = scans
-    return len(scans)
+    work, sizes, slots = _JOBS[job]
+    work(i, slots[i % len(slots), : sizes[i]])
+    return sizes[i]
 
 
 def _map_in_order(
-    work: Callable[[int], NDArray],
-    starts: list[int],
+    work: Callable[[int, NDArray], None],
+    sizes: list[int],
     workers: int,
-    slot_shape: tuple[int, int, int],
+    slot_shape: tuple[int, ...],
     dtype: np.dtype,
+    out: NDArray | None = None,
 ) -> Iterator[tuple[int, NDArray]]:
-    """``(starts[i], work(i))`` in order; in ``workers`` forked processes when worth it.
+    """``(i, chunk i)`` in order; chunks rendered in ``workers`` forked processes when worth it.
+
+    ``work(i, dst)`` fills ``dst``, an array of ``(sizes[i], *slot_shape[1:])``.
+    With ``out`` (all chunks back to back) every chunk lands there and the yielded
+    arrays are views of it; without it each yielded chunk is a fresh array.
 
     At most ``2 * workers`` chunks (each at most ``slot_shape``) are in flight, so
     memory stays bounded for any run length. Without ``fork``, inside a daemonic
     process (which may not have children) or for a few chunks it runs in this process.
     """
-    serial = workers == 1 or len(starts) < 2 * workers or mp.current_process().daemon
+    offsets = np.r_[0, np.cumsum(sizes)].astype(int)
+
+    def destination(i: int) -> NDArray:
+        if out is not None:
+            return out[offsets[i] : offsets[i + 1]]
+        return np.empty((sizes[i], *slot_shape[1:]), dtype=dtype)
+
+    serial = workers == 1 or len(sizes) < 2 * workers or mp.current_process().daemon
     if serial or "fork" not in mp.get_all_start_methods():
-        for i, start in enumerate(starts):
-            yield start, work(i)
+        for i in range(len(sizes)):
+            dst = destination(i)
+            work(i, dst)
+            yield i, dst
         return
     n_slots = 2 * workers
     shared = mmap.mmap(-1, n_slots * int(np.prod(slot_shape)) * np.dtype(dtype).itemsize)
     slots = np.frombuffer(shared, dtype=dtype).reshape(n_slots, *slot_shape)
     job = id(work)
-    _JOBS[job] = (work, slots)
+    _JOBS[job] = (work, sizes, slots)
     try:
         ctx = mp.get_context("fork")
         with ProcessPoolExecutor(workers, mp_context=ctx, initializer=_die_with_parent) as pool:
             pending: deque[tuple[int, Future[int]]] = deque()
-            for i in range(len(starts) + n_slots):
-                if i < len(starts):
+            for i in range(len(sizes) + n_slots):
+                if i < len(sizes):
                     pending.append((i, pool.submit(_run_job, job, i)))
-                if len(pending) >= n_slots or (i >= len(starts) and pending):
+                if len(pending) >= n_slots or (i >= len(sizes) and pending):
                     j, fut = pending.popleft()
                     rows = fut.result()
-                    yield starts[j], slots[j % n_slots, :rows].copy()
+                    dst = destination(j)
+                    dst[...] = slots[j % n_slots, :rows]
+                    yield j, dst
     finally:
         del _JOBS[job]
         del slots
