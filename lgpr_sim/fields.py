@@ -10,6 +10,7 @@ interpolation), so they are correlated over about one lattice spacing.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -36,8 +37,12 @@ def hash_uniform(key: int, *coords: ArrayLike) -> NDArray[np.float64]:
     >>> bool(np.all(a == b)) and bool(np.all((a > 0) & (a < 1)))
     True
     """
+    return _hash(np.asarray(np.uint64(key % 2**64)), coords)
+
+
+def _hash(h: NDArray[np.uint64], coords: tuple[ArrayLike, ...]) -> NDArray[np.float64]:
+    """:func:`hash_uniform` from keys ``h`` (any shape broadcasting with the coordinates)."""
     with np.errstate(over="ignore"):
-        h = np.asarray(np.uint64(key % 2**64))
         for c in coords:
             c64 = np.asarray(c, dtype=np.int64).astype(np.uint64)
             h = _mix(h ^ (c64 * _GOLDEN + np.uint64(0x632BE59BD9B4E019)))
@@ -131,6 +136,31 @@ class Field2D:
             vals = hash_normal(self.key, ui, uj, octave)[node]
             total += amp * np.sum(w * vals, axis=-1)
         return total / (_VALUE_NOISE_STD * np.sqrt(1.25))
+
+
+def field_stack(fields: Sequence[Field2D], s: ArrayLike, u: ArrayLike) -> NDArray[np.float64]:
+    """Several fields at the same points, ``(*shape, len(fields))``.
+
+    Bit for bit ``np.stack([f(s, u) for f in fields], axis=-1)``, but fields on the
+    same lattice share its corners, weights and nodes, and hash all their keys in
+    one pass (the forward model evaluates five porosity fields per column).
+    """
+    s, u = np.broadcast_arrays(np.asarray(s, np.float64), np.asarray(u, np.float64))
+    out = np.empty((*s.shape, len(fields)))
+    groups: dict[tuple[float, float], list[int]] = {}
+    for i, f in enumerate(fields):
+        groups.setdefault((f.spacing_s, f.spacing_u), []).append(i)
+    for (spacing_s, spacing_u), members in groups.items():
+        keys = np.array([fields[i].key % 2**64 for i in members], dtype=np.uint64)[:, None]
+        total = np.zeros((len(members), *s.shape))
+        for octave, amp in ((0, 1.0), (1, 0.5)):
+            scale = 2.0**octave
+            ii, jj, w = _corners(s, u, spacing_s / scale, spacing_u / scale)
+            ui, uj, node = _distinct_nodes(ii, jj)
+            vals = ndtri(_hash(keys, (ui, uj, octave)))  # (keys, nodes)
+            total += amp * np.sum(w * vals[:, node], axis=-1)
+        out[..., members] = np.moveaxis(total / (_VALUE_NOISE_STD * np.sqrt(1.25)), 0, -1)
+    return out
 
 
 @dataclass(frozen=True)

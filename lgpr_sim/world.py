@@ -30,7 +30,7 @@ from lgpr_common import (
     config_to_dict,
 )
 from lgpr_common.limits import check_count
-from lgpr_sim.fields import DepthTexture, Field2D, hash_uniform
+from lgpr_sim.fields import DepthTexture, Field2D, field_stack, hash_uniform
 from lgpr_sim.materials import BACKFILL, DEFAULT_LAYERS, LayerConfig
 from lgpr_sim.objects import (
     Pipes,
@@ -260,11 +260,10 @@ class World:
     def porosity(self, s: ArrayLike, u: ArrayLike) -> NDArray[np.float64]:
         """Porosity of each layer plus backfill at each point, ``(P, n_layers + 1)``."""
         s, u = np.ravel(s), np.ravel(u)
-        cols = []
-        for i, layer in enumerate((*self.config.layers, self.config.backfill)):
-            f = self._porosity[i](s, u)
-            cols.append(np.clip(layer.porosity + layer.porosity_std * f, 0.01, 0.9))
-        return np.stack(cols, axis=1)
+        layers = (*self.config.layers, self.config.backfill)
+        mean = np.array([layer.porosity for layer in layers])
+        std = np.array([layer.porosity_std for layer in layers])
+        return np.clip(mean + std * field_stack(self._porosity, s, u), 0.01, 0.9)
 
     def moisture_factor(self, s: ArrayLike, u: ArrayLike) -> NDArray[np.float64]:
         """Persistent relative variation of the dry-day water content, ``(P,)`` around 1."""
