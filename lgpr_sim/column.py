@@ -67,7 +67,12 @@ class Column:
         wc = w[:, None]
 
         def mix(a: NDArray) -> NDArray:
-            return a[lo] + wc * (a[hi] - a[lo])
+            at_lo = a[lo]
+            out = a[hi]
+            out -= at_lo
+            out *= wc
+            out += at_lo  # a[lo] + wc * (a[hi] - a[lo]), without temporaries
+            return out
 
         return Column(
             dz=self.dz, layer=self.layer[near], eps=self.eps[near], sigma=self.sigma[near],

@@ -77,21 +77,36 @@ class Events:
         fancy-index updates replace the slower unbuffered ``np.add.at``. A caller
         that knows a lower bound of that spacing passes it as ``min_spacing_ns``
         [ns], which saves scanning the times for it.
+
+        Both arrays are used as scratch space: their contents are overwritten.
         """
-        shift = self.shift[:, None] + np.float32(self.radar.time_zero_ns)
-        i0, frac, amps = self._positions(times, shift, amps)
-        flat = (i0 + (np.arange(self.n_rows) * self.radar.fft_size)[:, None]).ravel()
-        w1 = (amps * frac).ravel()
-        w0 = amps.ravel() - w1
-        out = self.imp.reshape(-1)
         if min_spacing_ns is None:
             min_spacing_ns = float(np.diff(times, axis=1).min()) if times.shape[1] > 1 else np.inf
+        n = self.radar.fft_size
+        # Sample position, as _positions computes it, in place.
+        pos = times
+        pos += self.shift[:, None] + np.float32(self.radar.time_zero_ns)
+        pos *= np.float32(1.0 / self.radar.dt_ns)
+        inside = pos >= 0
+        inside &= pos < n - 1
+        amps *= inside  # events outside the array add zero (at a clipped index)
+        left = np.floor(pos)
+        pos -= left  # now the fraction towards the right sample
+        flat = left.astype(np.int64)
+        np.clip(flat, 0, n - 2, out=flat)
+        flat += (np.arange(self.n_rows) * n)[:, None]
+        w1 = pos
+        w1 *= amps
+        w0 = amps
+        w0 -= w1
+        out = self.imp.reshape(-1)
+        flat, w0, w1 = flat.ravel(), w0.ravel(), w1.ravel()
         if min_spacing_ns >= self.radar.dt_ns:
             out[flat] += w0  # distinct indices within each row
-            out[flat + 1] += w1
+            out[1:][flat] += w1  # the right-hand samples, flat + 1
         else:
             np.add.at(out, flat, w0)
-            np.add.at(out, flat + 1, w1)
+            np.add.at(out[1:], flat, w1)
 
     def impulses(self) -> NDArray[np.float32]:
         """Impulse responses ``(n_rows, fft_size)``."""
@@ -125,24 +140,49 @@ def surface_events(ev: Events, col: Column, radar: RadarConfig) -> NDArray[np.fl
 def layer_events(
     ev: Events, world: World, col: Column, coupling: NDArray[np.float64]
 ) -> NDArray[np.float64]:
-    """Interface and trench-bottom reflections; returns the transmission to every bin ``(P, B)``."""
-    rows = np.arange(len(coupling))
+    """Interface and trench-bottom reflections; returns the transmission to every bin ``(P, B)``.
+
+    A bin's transmission is the surface coupling times ``1 - R^2`` of every interface
+    above it, multiplied in interface order (the trench bottom last). Layer interfaces
+    increase with depth, so the ones above a bin are always the first few: each row
+    has at most ``K + 1`` distinct values, a running product, repeated along depth.
+    """
+    n_rows, n_bins = col.eps.shape
+    rows = np.arange(n_rows)
     dz = col.dz
-    zc = (np.arange(col.eps.shape[1]) + 0.5) * dz
-    depths = [col.interfaces[:, i] for i in range(col.interfaces.shape[1])]
-    depths.append(np.where(col.trench > 0, col.trench, np.nan))
-    transmit = np.repeat(coupling.astype(np.float32)[:, None], len(zc), axis=1)
-    for z in depths:
-        valid = np.isfinite(z)
-        zz = np.where(valid, z, dz)
-        above = col.eps_at(rows, np.maximum(zz - dz / 2, 0.0))
-        below = col.eps_at(rows, zz + dz / 2)
-        r = reflection_coefficient(above, below)
-        amp = transmit.ravel()[col.flat_index(rows, zz)] * r * col.attenuation_at(rows, zz)
-        ev.add(rows, col.time_at(rows, zz), amp / _path(col, zz), valid & (r != 0))
-        transmit = np.where(
-            valid[:, None] & (zc[None, :] > zz[:, None]), transmit * (1 - r[:, None] ** 2), transmit
-        )
+    zc = (np.arange(n_bins) + 0.5) * dz
+    k = col.interfaces.shape[1]
+    depths = np.empty((n_rows, k + 1))
+    depths[:, :k] = col.interfaces
+    depths[:, k] = np.where(col.trench > 0, col.trench, np.nan)
+    valid = np.isfinite(depths)
+    zz = np.where(valid, depths, dz)
+    at = rows[:, None]
+    above = col.eps_at(at, np.maximum(zz - dz / 2, 0.0))
+    below = col.eps_at(at, zz + dz / 2)
+    r = reflection_coefficient(above, below)
+    factor = 1 - r**2
+    running = np.empty((n_rows, k + 1), dtype=np.float32)  # coupling times the first j factors
+    running[:, 0] = coupling
+    for j in range(k):
+        running[:, j + 1] = running[:, j] * factor[:, j]
+    # Bins b >= first_below[:, j] lie below layer interface j (zc > its depth).
+    first_below = np.searchsorted(zc, zz[:, :k], side="right")
+    # Each reflection sees the transmission of the interfaces above its own bin.
+    own_bin = col.flat_index(at, zz) - at * n_bins
+    above_count = (own_bin[:, :, None] >= first_below[:, None, :]).sum(axis=2)
+    seen = np.take_along_axis(running, np.minimum(above_count, np.arange(k + 1)), axis=1)
+    amp = seen * r * col.attenuation_at(at, zz)
+    amp /= np.maximum(2.0 * (col.air_gap[:, None] + zz), 0.05)  # two-way path [m]
+    times = col.time_at(at, zz)
+    keep = valid & (r != 0)
+    for j in range(k + 1):
+        ev.add(rows, times[:, j], amp[:, j], keep[:, j])
+    counts = np.diff(first_below, axis=1, prepend=0, append=n_bins)
+    transmit = np.repeat(running.ravel(), counts.ravel()).reshape(n_rows, n_bins)
+    if valid[:, k].any():
+        below_trench = valid[:, k : k + 1] & (zc[None, :] > zz[:, k : k + 1])
+        np.multiply(transmit, factor[:, k : k + 1], out=transmit, where=below_trench)
     return transmit
 
 
@@ -166,26 +206,34 @@ def texture_events(
     recorded window and are skipped.
     """
     cfg = world.config
+    f32 = np.float32
     b = max(int(np.searchsorted(col.t_top.min(axis=0), t_limit_ns)), 2)
     layer, s2 = col.layer[:, :b], col.slowness2[:, :b]
-    het = np.array([lay.heterogeneity for lay in (*cfg.layers, cfg.backfill)], np.float32)
-    r = het[layer] * world.texture.values(s, u, n_bins=b)
-    same = layer[:, 1:] == layer[:, :-1]
+    het = np.array([lay.heterogeneity for lay in (*cfg.layers, cfg.backfill)], f32)
+    r = het[layer]
+    r *= world.texture.values(s, u, n_bins=b)
     # R = (n1 - n2) / (n1 + n2) with n = sqrt(eps), which the slowness is proportional to.
-    gradient = (s2[:, :-1] - s2[:, 1:]) / (s2[:, :-1] + s2[:, 1:])
-    r[:, 1:] += np.where(same, gradient, np.float32(0.0))
+    gradient = s2[:, :-1] - s2[:, 1:]
+    gradient /= s2[:, :-1] + s2[:, 1:]
+    np.add(r[:, 1:], gradient, out=r[:, 1:], where=layer[:, 1:] == layer[:, :-1])
     dz = col.dz
-    zc = ((np.arange(b) + 0.5) * dz).astype(np.float32)
-    t_mid = col.t_top[:, :b] + np.float32(0.5 * dz) * s2
-    att_mid = col.att_top[:, :b] * np.exp(np.float32(-0.5 * dz) * col.loss_rate[:, :b])
+    t_mid = s2 * f32(0.5 * dz)
+    t_mid += col.t_top[:, :b]
+    att_mid = col.loss_rate[:, :b] * f32(-0.5 * dz)
+    np.exp(att_mid, out=att_mid)
+    att_mid *= col.att_top[:, :b]
     gap = col.air_gap
+    zc = ((np.arange(b) + 0.5) * dz).astype(f32)
     if gap.min() == gap.max():  # one air gap for all rows (no snow, or even snow)
-        spread = (1.0 / np.maximum(2.0 * (float(gap[0]) + zc), 0.05)).astype(np.float32)
+        spread = (1.0 / np.maximum(2.0 * (float(gap[0]) + zc), 0.05)).astype(f32)
     else:
-        spread = (1.0 / np.maximum(2.0 * (gap[:, None] + zc[None, :]), 0.05)).astype(np.float32)
-    amp = r * transmit[:, :b] * att_mid * spread
+        spread = (1.0 / np.maximum(2.0 * (gap[:, None] + zc[None, :]), 0.05)).astype(f32)
+    amp = r
+    amp *= transmit[:, :b]
+    amp *= att_mid
+    amp *= spread
     # Bin midpoints are at least dz * 2 / c apart in time (eps >= 1).
-    ev.add_dense(t_mid, amp.astype(np.float32, copy=False), 2.0 * dz / C0_M_PER_NS)
+    ev.add_dense(t_mid, amp, 2.0 * dz / C0_M_PER_NS)
 
 
 def pipe_events(
