@@ -24,9 +24,13 @@ _M2 = np.uint64(0x94D049BB133111EB)
 
 
 def _mix(z: NDArray[np.uint64]) -> NDArray[np.uint64]:
-    z = (z ^ (z >> np.uint64(30))) * _M1
-    z = (z ^ (z >> np.uint64(27))) * _M2
-    return z ^ (z >> np.uint64(31))
+    """splitmix64's finaliser, in place on ``z`` (a temporary of the caller's)."""
+    z ^= z >> np.uint64(30)
+    z *= _M1
+    z ^= z >> np.uint64(27)
+    z *= _M2
+    z ^= z >> np.uint64(31)
+    return z
 
 
 def hash_uniform(key: int, *coords: ArrayLike) -> NDArray[np.float64]:
@@ -45,8 +49,14 @@ def _hash(h: NDArray[np.uint64], coords: tuple[ArrayLike, ...]) -> NDArray[np.fl
     with np.errstate(over="ignore"):
         for c in coords:
             c64 = np.asarray(c, dtype=np.int64).astype(np.uint64)
-            h = _mix(h ^ (c64 * _GOLDEN + np.uint64(0x632BE59BD9B4E019)))
-    return ((h >> np.uint64(11)).astype(np.float64) + 0.5) * 2.0**-53
+            c64 *= _GOLDEN
+            c64 += np.uint64(0x632BE59BD9B4E019)
+            h = _mix(h ^ c64)
+        h >>= np.uint64(11)
+    out = h.astype(np.float64)
+    out += 0.5
+    out *= 2.0**-53
+    return out
 
 
 def hash_normal(key: int, *coords: ArrayLike) -> NDArray[np.float64]:
@@ -99,6 +109,9 @@ def _node_code(ii: NDArray[np.int64], jj: NDArray[np.int64]) -> NDArray[np.int64
 def _node_split(code: NDArray[np.int64]) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
     return code >> 32, (code & 0xFFFFFFFF) - 2**31
 
+
+# Corners (i0, j0), (i0 + 1, j0), (i0, j0 + 1), (i0 + 1, j0 + 1) of _corners, sorted by node.
+_NODE_ORDER = np.array([0, 2, 1, 3])
 
 # Value noise of one octave has a variance below 1; this restores unit variance
 # (sqrt of the mean sum of squared smoothstep-bilinear weights: (2 * 13/35)^2 ** 0.5).
@@ -195,20 +208,23 @@ class DepthTexture:
             octaves.append((self.key + 1, self.coarse_spacing, cw))
         # One sparse interpolation matrix over the lattice nodes of every octave.
         tables, weights, columns, offset = [], [], [], 0
+        bins = np.arange(self.n_bins if n_bins is None else n_bins, dtype=np.int64)
         for key, spacing, amp in octaves:
             ii, jj, w = _corners(s, u, spacing, spacing)
             ui, uj, node = _distinct_nodes(ii, jj)
-            bins = np.arange(self.n_bins if n_bins is None else n_bins, dtype=np.int64)
             tables.append(hash_normal(key, ui[:, None], uj[:, None], bins[None, :]))
-            weights.append(w * (amp / _VALUE_NOISE_STD))
-            columns.append(node + offset)
+            # Corners in the order of their node numbers, (i, j) lexicographic, as
+            # scipy's canonical CSR keeps them (the matrix product sums in that order).
+            weights.append((w * (amp / _VALUE_NOISE_STD))[:, _NODE_ORDER])
+            columns.append(node[:, _NODE_ORDER] + offset)
             offset += len(ui)
         table = np.concatenate(tables).astype(np.float32)
-        rows = np.repeat(np.arange(len(s)), 4 * len(octaves))
+        per_row = 4 * len(octaves)
         interp = scipy.sparse.csr_matrix(
             (
                 np.concatenate(weights, axis=1).ravel().astype(np.float32),
-                (rows, np.concatenate(columns, axis=1).ravel()),
+                np.concatenate(columns, axis=1).ravel(),
+                np.arange(0, per_row * len(s) + 1, per_row),
             ),
             shape=(len(s), offset),
         )
