@@ -126,7 +126,7 @@ def build_column(
     f32 = np.float32
     zc = ((np.arange(n_bins) + 0.5) * dz).astype(f32)  # bin centres [m]
 
-    interfaces = world.interface_depths(s, u)
+    interfaces, porosity, moisture_factor, eps_delta = world.column_inputs(s, u)
     trench = world.trench_bottom(s, u)
     layer = np.zeros((len(s), n_bins), dtype=np.int8)
     for k in range(interfaces.shape[1]):
@@ -140,10 +140,10 @@ def build_column(
         for name in ("eps_solid", "water_content", "porosity", "permeability", "sigma_surface")
     }
     # Per point and layer first (P, L), then gathered to bins (P, B) with one index.
-    phi_t = world.porosity(s, u).astype(f32)
+    phi_t = porosity.astype(f32)
     eps_solid_t = np.repeat(prop["eps_solid"][None, :], len(s), axis=0)
-    eps_solid_t[:, 0] += world.asphalt_eps_delta(s, u).astype(f32)
-    moisture = world.moisture_factor(s, u).astype(f32)[:, None]
+    eps_solid_t[:, 0] += eps_delta.astype(f32)
+    moisture = moisture_factor.astype(f32)[:, None]
     dry_t = prop["water_content"] * (phi_t / prop["porosity"]) * moisture  # dry-day water
     index = layer + (np.arange(len(s)) * len(layers))[:, None]
     phi = phi_t.ravel()[index]

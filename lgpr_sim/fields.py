@@ -139,6 +139,10 @@ class Field2D:
 
     def __call__(self, s: ArrayLike, u: ArrayLike) -> NDArray[np.float64]:
         """Field values at points ``(s, u)`` [m] of any (broadcast) shape."""
+        return field_stack((self,), s, u)[..., 0]
+
+    def one_by_one(self, s: ArrayLike, u: ArrayLike) -> NDArray[np.float64]:
+        """:meth:`__call__` computed directly (the reference :func:`field_stack` matches)."""
         s, u = np.broadcast_arrays(np.asarray(s, np.float64), np.asarray(u, np.float64))
         total = np.zeros(s.shape)
         for octave, amp in ((0, 1.0), (1, 0.5)):
@@ -154,26 +158,47 @@ class Field2D:
 def field_stack(fields: Sequence[Field2D], s: ArrayLike, u: ArrayLike) -> NDArray[np.float64]:
     """Several fields at the same points, ``(*shape, len(fields))``.
 
-    Bit for bit ``np.stack([f(s, u) for f in fields], axis=-1)``, but fields on the
-    same lattice share its corners, weights and nodes, and hash all their keys in
-    one pass (the forward model evaluates five porosity fields per column).
+    Bit for bit ``np.stack([f.one_by_one(s, u) for f in fields], axis=-1)``, but all fields go
+    through each step at once (weights, the nodes of every field's lattice, one
+    hash pass), corner by corner without stacking: the forward model evaluates
+    nine smooth fields per column. Scattered points, whose lattice boxes would be
+    large, take the fields one by one.
     """
     s, u = np.broadcast_arrays(np.asarray(s, np.float64), np.asarray(u, np.float64))
-    out = np.empty((*s.shape, len(fields)))
-    groups: dict[tuple[float, float], list[int]] = {}
-    for i, f in enumerate(fields):
-        groups.setdefault((f.spacing_s, f.spacing_u), []).append(i)
-    for (spacing_s, spacing_u), members in groups.items():
-        keys = np.array([fields[i].key % 2**64 for i in members], dtype=np.uint64)[:, None]
-        total = np.zeros((len(members), *s.shape))
-        for octave, amp in ((0, 1.0), (1, 0.5)):
-            scale = 2.0**octave
-            ii, jj, w = _corners(s, u, spacing_s / scale, spacing_u / scale)
-            ui, uj, node = _distinct_nodes(ii, jj)
-            vals = ndtri(_hash(keys, (ui, uj, octave)))  # (keys, nodes)
-            total += amp * np.sum(w * vals[:, node], axis=-1)
-        out[..., members] = np.moveaxis(total / (_VALUE_NOISE_STD * np.sqrt(1.25)), 0, -1)
-    return out
+    shape = s.shape
+    s, u = s.ravel()[None], u.ravel()[None]
+    n_fields = len(fields)
+    keys = np.array([f.key % 2**64 for f in fields], dtype=np.uint64)
+    spacing = np.array([[f.spacing_s, f.spacing_u] for f in fields]).reshape(-1, 2, 1)
+    total = np.zeros((n_fields, s.size))
+    for octave, amp in ((0, 1.0), (1, 0.5)):
+        scale = 2.0**octave
+        gs, gu = s / (spacing[:, 0] / scale), u / (spacing[:, 1] / scale)
+        i0, j0 = np.floor(gs).astype(np.int64), np.floor(gu).astype(np.int64)
+        ws, wu = _smoothstep(gs - i0), _smoothstep(gu - j0)
+        lo_i, lo_j = i0.min(axis=1, keepdims=True), j0.min(axis=1, keepdims=True)
+        nj = j0.max(axis=1, keepdims=True) + 2 - lo_j
+        sizes = ((i0.max(axis=1, keepdims=True) + 2 - lo_i) * nj).ravel()
+        if np.any(sizes > 16 * s.size):  # as _distinct_nodes: too sparse for a box
+            values = [f.one_by_one(s[0], u[0]) for f in fields]
+            return np.stack(values, axis=-1).reshape(*shape, n_fields)
+        start = (np.cumsum(sizes) - sizes)[:, None]
+        owner = np.repeat(np.arange(n_fields), sizes)
+        grid_i, grid_j = np.divmod(np.arange(int(sizes.sum())) - start[owner, 0], nj[owner, 0])
+        grid_i += lo_i[owner, 0]
+        grid_j += lo_j[owner, 0]
+        vals = ndtri(_hash(keys[owner], (grid_i, grid_j, octave)))
+        base = start + (i0 - lo_i) * nj + (j0 - lo_j)  # node of corner (i0, j0)
+        # Corners (i0, j0), (i0 + 1, j0), (i0, j0 + 1), (i0 + 1, j0 + 1), summed in
+        # that order as np.sum(w * vals, axis=-1) does.
+        not_s, not_u = 1 - ws, 1 - wu
+        value = (not_s * not_u) * vals[base]
+        value += (ws * not_u) * vals[base + nj]
+        value += (not_s * wu) * vals[base + 1]
+        value += (ws * wu) * vals[base + nj + 1]
+        total += amp * value
+    total /= _VALUE_NOISE_STD * np.sqrt(1.25)
+    return np.moveaxis(total, 0, -1).reshape(*shape, n_fields)
 
 
 @dataclass(frozen=True)

@@ -246,28 +246,58 @@ class World:
         Asphalt repairs thicken the top layer.
         """
         s, u = np.ravel(s), np.ravel(u)
-        layers = self.config.layers
-        thick = [
-            np.maximum(layer.thickness + layer.thickness_std * f(s, u), 0.25 * layer.thickness)
-            for layer, f in zip(layers[:-1], self._thickness, strict=False)
-        ]
-        if not thick:
-            return np.zeros((len(s), 0))
-        extra, _ = self._repair_effect(s, u)
-        thick[0] = thick[0] + extra
-        return np.cumsum(np.stack(thick, axis=1), axis=1)
+        fields = field_stack(self._thickness[: len(self.config.layers) - 1], s, u)
+        return self._interfaces(fields, self._repair_effect(s, u)[0])
 
     def porosity(self, s: ArrayLike, u: ArrayLike) -> NDArray[np.float64]:
         """Porosity of each layer plus backfill at each point, ``(P, n_layers + 1)``."""
         s, u = np.ravel(s), np.ravel(u)
-        layers = (*self.config.layers, self.config.backfill)
-        mean = np.array([layer.porosity for layer in layers])
-        std = np.array([layer.porosity_std for layer in layers])
-        return np.clip(mean + std * field_stack(self._porosity, s, u), 0.01, 0.9)
+        return self._porosity_of(field_stack(self._porosity, s, u))
 
     def moisture_factor(self, s: ArrayLike, u: ArrayLike) -> NDArray[np.float64]:
         """Persistent relative variation of the dry-day water content, ``(P,)`` around 1."""
-        return np.clip(1.0 + 0.15 * self._moisture(np.ravel(s), np.ravel(u)), 0.5, 1.5)
+        return self._moisture_of(self._moisture(np.ravel(s), np.ravel(u)))
+
+    def column_inputs(
+        self, s: ArrayLike, u: ArrayLike
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+        """:meth:`interface_depths`, :meth:`porosity`, :meth:`moisture_factor` and
+        :meth:`asphalt_eps_delta` at once, bit for bit.
+
+        What every dielectric column needs: its nine smooth fields are evaluated in
+        one batch (:func:`~lgpr_sim.fields.field_stack`) and the repairs looked up once.
+        """
+        s, u = np.ravel(s), np.ravel(u)
+        n_thick = len(self.config.layers) - 1
+        n_por = len(self._porosity)
+        fields = field_stack((*self._thickness[:n_thick], *self._porosity, self._moisture), s, u)
+        extra, eps_delta = self._repair_effect(s, u)
+        return (
+            self._interfaces(fields[:, :n_thick], extra),
+            self._porosity_of(fields[:, n_thick : n_thick + n_por]),
+            self._moisture_of(fields[:, n_thick + n_por]),
+            eps_delta,
+        )
+
+    def _interfaces(self, fields: NDArray[np.float64], extra: NDArray[np.float64]) -> NDArray:
+        layers = self.config.layers[:-1]
+        if not layers:
+            return np.zeros((len(fields), 0))
+        mean = np.array([layer.thickness for layer in layers])
+        std = np.array([layer.thickness_std for layer in layers])
+        thick = np.maximum(mean + std * fields, 0.25 * mean)
+        thick[:, 0] += extra
+        return np.cumsum(thick, axis=1)
+
+    def _porosity_of(self, fields: NDArray[np.float64]) -> NDArray[np.float64]:
+        layers = (*self.config.layers, self.config.backfill)
+        mean = np.array([layer.porosity for layer in layers])
+        std = np.array([layer.porosity_std for layer in layers])
+        return np.clip(mean + std * fields, 0.01, 0.9)
+
+    @staticmethod
+    def _moisture_of(field: NDArray[np.float64]) -> NDArray[np.float64]:
+        return np.clip(1.0 + 0.15 * field, 0.5, 1.5)
 
     @property
     def hydrology_key(self) -> int:
