@@ -11,6 +11,7 @@ and loss down to the target depth.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -19,12 +20,7 @@ from numpy.typing import NDArray
 from lgpr_sim import hydrology
 from lgpr_sim.fields import Field2D
 from lgpr_sim.materials import LayerConfig
-from lgpr_sim.physics import (
-    C0_M_PER_NS,
-    EPS_ICE,
-    attenuation_neper_per_m,
-    snow_permittivity,
-)
+from lgpr_sim.physics import C0_M_PER_NS, EPS_ICE, LOWLOSS_DB_PER_M, snow_permittivity
 from lgpr_sim.weather import WeatherConfig
 from lgpr_sim.world import World
 
@@ -108,6 +104,18 @@ class Column:
         return self.eps.ravel()[self.flat_index(rows, z)]
 
 
+def _layer_index(zc: NDArray[np.float32], interfaces: NDArray[np.float64]) -> NDArray[np.int8]:
+    """Layer of every bin ``(P, B)``: the number of interfaces above its centre ``zc``.
+
+    Interfaces increase with depth, so each row is a run of 0s, then 1s, and so on.
+    """
+    n_rows, n_bins = len(interfaces), len(zc)
+    first_below = np.searchsorted(zc.astype(np.float64), interfaces, side="right")
+    counts = np.diff(first_below, axis=1, prepend=0, append=n_bins)
+    runs = np.tile(np.arange(interfaces.shape[1] + 1, dtype=np.int8), n_rows)
+    return np.repeat(runs, counts.ravel()).reshape(n_rows, n_bins)
+
+
 def build_column(
     world: World,
     weather: WeatherConfig,
@@ -128,12 +136,10 @@ def build_column(
 
     interfaces, porosity, moisture_factor, eps_delta = world.column_inputs(s, u)
     trench = world.trench_bottom(s, u)
-    layer = np.zeros((len(s), n_bins), dtype=np.int8)
-    for k in range(interfaces.shape[1]):
-        layer += zc[None, :] > interfaces[:, k : k + 1]
-    if interfaces.shape[1]:
+    layer = _layer_index(zc, interfaces)
+    if interfaces.shape[1] and trench.max(initial=0.0) > 0:
         in_trench = (zc[None, :] > interfaces[:, :1]) & (zc[None, :] < trench[:, None])
-        layer = np.where(in_trench, np.int8(len(cfg.layers)), layer)
+        np.copyto(layer, np.int8(len(cfg.layers)), where=in_trench)
 
     prop = {
         name: np.array([getattr(lay, name) for lay in layers], dtype=f32)
@@ -150,6 +156,7 @@ def build_column(
     water = dry_t.ravel()[index]
     root_solid = np.sqrt(eps_solid_t).ravel()[index]
     phi_m = (phi_t**ARCHIE_M).ravel()[index]
+    sigma_surface = np.tile(prop["sigma_surface"], len(s))[index]
 
     if weather.rain_mm > 0:
         rain = hydrology.rain_water(world, weather, s, u, zc, layer, interfaces, trench, patchiness)
@@ -157,7 +164,7 @@ def build_column(
     if weather.water_table_depth < cfg.max_depth:
         table = hydrology.water_table_depth(world, weather, s, u).astype(f32)
         water = np.where(zc[None, :] > table[:, None], f32(0.95) * phi, water)
-    liquid, ice = water, np.zeros_like(water)
+    liquid, ice = water, None
     frozen = weather.frozen_depth > 0
     if frozen:
         frost = hydrology.frozen_depth(world, weather, s, u).astype(f32)
@@ -168,15 +175,23 @@ def build_column(
 
     # CRIM and Archie, as lgpr_sim.physics.crim_permittivity / archie_conductivity
     # (inlined on per-layer tables: this is the forward model's hot path).
-    air = np.maximum(phi - liquid - ice, f32(0.0))
-    root = (1 - phi) * root_solid + liquid * f32(np.sqrt(weather.eps_water)) + air
-    if frozen:
+    air = phi - liquid
+    if ice is not None:
+        air -= ice
+    np.maximum(air, f32(0.0), out=air)
+    root = 1 - phi
+    root *= root_solid
+    root += liquid * f32(np.sqrt(weather.eps_water))
+    root += air
+    if ice is not None:
         root += ice * f32(np.sqrt(EPS_ICE))
     eps = root * root
-    sat = np.minimum(liquid / phi, f32(1.0))
-    sigma = sat * (
-        f32(weather.pore_water_conductivity) * phi_m * sat + prop["sigma_surface"][layer]
-    )
+    sat = liquid / phi
+    np.minimum(sat, f32(1.0), out=sat)
+    sigma = phi_m * f32(weather.pore_water_conductivity)
+    sigma *= sat
+    sigma += sigma_surface
+    sigma *= sat
     for i, lay in enumerate(layers):
         if lay.fixed:
             eps = np.where(layer == i, f32(lay.permittivity), eps)
@@ -189,12 +204,22 @@ def build_column(
         eps_snow = snow_permittivity(snow_density, 0.03 if weather.snow_is_wet else 0.0)
     air_gap = np.maximum(height - snow_depth, 0.0)
     t_ground = 2.0 * air_gap / C0_M_PER_NS + 2.0 * snow_depth * np.sqrt(eps_snow) / C0_M_PER_NS
-    slowness2 = np.sqrt(eps) * f32(2.0 / C0_M_PER_NS)
+    root_eps = np.sqrt(eps)
+    slowness2 = root_eps * f32(2.0 / C0_M_PER_NS)
     dt_bin = f32(dz) * slowness2
-    t_top = t_ground.astype(f32)[:, None] + np.cumsum(dt_bin, axis=1) - dt_bin
-    loss_rate = f32(2.0) * attenuation_neper_per_m(sigma, eps)
+    t_top = np.cumsum(dt_bin, axis=1)
+    t_top += t_ground.astype(f32)[:, None]
+    t_top -= dt_bin
+    # 2 x attenuation_neper_per_m(sigma, eps), reusing sqrt(eps).
+    loss_rate = LOWLOSS_DB_PER_M * sigma
+    loss_rate /= root_eps
+    loss_rate /= 20.0 / math.log(10.0)
+    loss_rate *= f32(2.0)
     loss = f32(dz) * loss_rate
-    att_top = np.exp(-(np.cumsum(loss, axis=1) - loss))
+    att_top = np.cumsum(loss, axis=1)
+    att_top -= loss
+    np.negative(att_top, out=att_top)
+    np.exp(att_top, out=att_top)
 
     # A water film on the road wets the top: mix it into the first bin's permittivity.
     # Ponding in ruts and low spots makes it thicker in places.
