@@ -210,12 +210,14 @@ def texture_events(
     b = max(int(np.searchsorted(col.t_top.min(axis=0), t_limit_ns)), 2)
     layer, s2 = col.layer[:, :b], col.slowness2[:, :b]
     het = np.array([lay.heterogeneity for lay in (*cfg.layers, cfg.backfill)], f32)
-    r = het[layer]
+    r = np.take(het, layer)
     r *= world.texture.values(s, u, n_bins=b)
-    # R = (n1 - n2) / (n1 + n2) with n = sqrt(eps), which the slowness is proportional to.
+    # R = (n1 - n2) / (n1 + n2) with n = sqrt(eps), which the slowness is proportional to;
+    # only inside a layer (interfaces have their own events).
     gradient = s2[:, :-1] - s2[:, 1:]
     gradient /= s2[:, :-1] + s2[:, 1:]
-    np.add(r[:, 1:], gradient, out=r[:, 1:], where=layer[:, 1:] == layer[:, :-1])
+    gradient *= layer[:, 1:] == layer[:, :-1]
+    r[:, 1:] += gradient
     dz = col.dz
     t_mid = s2 * f32(0.5 * dz)
     t_mid += col.t_top[:, :b]

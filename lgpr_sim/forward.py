@@ -245,6 +245,8 @@ class ScanSession:
         )
         self._noise = _NoiseBank(rng, radar)
         self._wavelet = radar.wavelet_spectrum().astype(np.complex64)
+        if not self._wavelet.imag.any():  # zero phase: multiply by the real part alone
+            self._wavelet = self._wavelet.real.copy()
 
     def render(
         self,
@@ -300,17 +302,16 @@ class _NoiseBank:
 
     def __init__(self, rng: np.random.Generator, radar: RadarConfig) -> None:
         self.std = radar.noise_std
-        shape = (self.ROWS, radar.samples)
-        self.bank = rng.standard_normal(shape, dtype=np.float32)
-        self.bank *= np.float32(self.std)
+        self.bank = np.empty((2 * self.ROWS, radar.samples), dtype=np.float32)
+        drawn = self.bank[: self.ROWS]
+        rng.standard_normal(drawn.shape, dtype=np.float32, out=drawn)
+        drawn *= np.float32(self.std)
+        # Row i >= ROWS is row i - ROWS with its sign flipped: one gather per chunk.
+        np.negative(drawn, out=self.bank[self.ROWS :])
 
     def add_to(self, rng: np.random.Generator, traces: NDArray[np.float32]) -> None:
         """Add one random signed bank row to each row of ``traces`` ``(n, samples)``, in place."""
-        # Index i >= ROWS is row i - ROWS with its sign flipped.
-        pick = rng.integers(0, 2 * self.ROWS, size=len(traces))
-        rows = np.take(self.bank, pick % self.ROWS, axis=0)
-        rows *= np.where(pick >= self.ROWS, np.float32(-1.0), np.float32(1.0))[:, None]
-        traces += rows
+        traces += np.take(self.bank, rng.integers(0, 2 * self.ROWS, size=len(traces)), axis=0)
 
 
 def _simulate_chunk(
@@ -321,7 +322,7 @@ def _simulate_chunk(
     radar: RadarConfig,
     rng: np.random.Generator,
     patchiness: Field2D,
-    wavelet: NDArray[np.complex64],
+    wavelet: NDArray[np.complex64] | NDArray[np.float32],
     gain: NDArray[np.float32],
     noise: _NoiseBank,
     out: NDArray,
@@ -344,7 +345,10 @@ def _simulate_chunk(
     scatterer_events(ev, col, s, u, ax, sc, radar, coupling)
 
     spectrum = scipy.fft.rfft(ev.impulses(), axis=1, overwrite_x=True)
-    spectrum *= wavelet
+    if wavelet.dtype == np.float32:  # a real spectrum scales both parts
+        spectrum.view(np.float32).reshape(*spectrum.shape, 2)[...] *= wavelet[:, None]
+    else:
+        spectrum *= wavelet
     traces = scipy.fft.irfft(spectrum, n=radar.fft_size, axis=1, overwrite_x=True)
     jitter = 1.0 + radar.gain_jitter * rng.standard_normal((k * n_ch, 1), dtype=np.float32)
     if radar.output_dtype == "uint8":
