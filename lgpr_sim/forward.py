@@ -245,8 +245,8 @@ class ScanSession:
         )
         self._noise = _NoiseBank(rng, radar)
         self._wavelet = radar.wavelet_spectrum().astype(np.complex64)
-        if not self._wavelet.imag.any():  # zero phase: multiply by the real part alone
-            self._wavelet = self._wavelet.real.copy()
+        if not self._wavelet.imag.any():  # zero phase: scale (re, im) pairs by the real part
+            self._wavelet = np.repeat(self._wavelet.real, 2)
 
     def render(
         self,
@@ -345,8 +345,8 @@ def _simulate_chunk(
     scatterer_events(ev, col, s, u, ax, sc, radar, coupling)
 
     spectrum = scipy.fft.rfft(ev.impulses(), axis=1, overwrite_x=True)
-    if wavelet.dtype == np.float32:  # a real spectrum scales both parts
-        spectrum.view(np.float32).reshape(*spectrum.shape, 2)[...] *= wavelet[:, None]
+    if wavelet.dtype == np.float32:  # a real spectrum, repeated for (re, im)
+        spectrum.view(np.float32)[...] *= wavelet
     else:
         spectrum *= wavelet
     traces = scipy.fft.irfft(spectrum, n=radar.fft_size, axis=1, overwrite_x=True)
