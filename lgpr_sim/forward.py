@@ -54,7 +54,7 @@ from lgpr_sim.events import (
     texture_events,
 )
 from lgpr_sim.fields import Field2D
-from lgpr_sim.parallel import _map_in_order, keep_heap
+from lgpr_sim.parallel import _map_in_order, forks, keep_heap, shared_empty
 from lgpr_sim.radar import RadarConfig
 from lgpr_sim.weather import WeatherConfig
 from lgpr_sim.world import World
@@ -140,9 +140,13 @@ def simulate_channel_scans(
     (n_scans, channels, samples) float32, or uint8 when ``radar.output_dtype == "uint8"``.
     """
     dtype = np.uint8 if radar.output_dtype == "uint8" else np.float32
-    out = np.empty((len(channel_su), radar.channels, radar.samples), dtype=dtype)
+    shape = (len(channel_su), radar.channels, radar.samples)
+    # Forked workers write their chunks straight into shared memory.
+    n_chunks = -(-len(channel_su) // chunk) if chunk >= 1 else 0
+    use_pool = forks(n_chunks, _worker_count(workers))
+    out = shared_empty(shape, dtype) if use_pool else np.empty(shape, dtype=dtype)
     for _ in _scan_chunks(
-        world, weather, channel_su, array_axis, radar, rng, chunk, progress, workers, out
+        world, weather, channel_su, array_axis, radar, rng, chunk, progress, workers, out, use_pool
     ):
         pass
     return out
@@ -168,7 +172,7 @@ def iter_scan_chunks(
     order from ``rng``.
     """
     yield from _scan_chunks(
-        world, weather, channel_su, array_axis, radar, rng, chunk, progress, workers, None
+        world, weather, channel_su, array_axis, radar, rng, chunk, progress, workers, None, False
     )
 
 
@@ -183,8 +187,10 @@ def _scan_chunks(
     progress: bool | str,
     workers: int | None,
     out: NDArray | None,
+    shared_out: bool,
 ) -> Iterator[tuple[int, NDArray]]:
-    """:func:`iter_scan_chunks`; with ``out`` every chunk is rendered into it."""
+    """:func:`iter_scan_chunks`; with ``out`` every chunk is rendered into it (see
+    :func:`~lgpr_sim.parallel._map_in_order` for ``shared_out``)."""
     channel_su, array_axis = _check_channels(world, channel_su, array_axis, radar)
     if not isinstance(rng, np.random.Generator):
         raise TypeError(f"rng must be a numpy.random.Generator, got {type(rng).__name__}")
@@ -203,13 +209,18 @@ def _scan_chunks(
         )
 
     bar = progress_bar(total=n, unit="scan", progress=progress, default="simulate")
-    workers = max(1, min(workers if workers else (os.cpu_count() or 1), 8))
+    workers = _worker_count(workers)
     dtype = np.dtype(np.uint8 if radar.output_dtype == "uint8" else np.float32)
     slot = (chunk, radar.channels, radar.samples)
-    for i, scans in _map_in_order(work, sizes, workers, slot, dtype, out):
+    for i, scans in _map_in_order(work, sizes, workers, slot, dtype, out, shared_out):
         bar.update(len(scans))
         yield starts[i], scans
     bar.close()
+
+
+def _worker_count(workers: int | None) -> int:
+    """Worker processes to use: ``workers``, or the number of cores, at most 8."""
+    return max(1, min(workers if workers else (os.cpu_count() or 1), 8))
 
 
 class ScanSession:

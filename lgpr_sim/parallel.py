@@ -20,7 +20,7 @@ from numpy.typing import NDArray
 # Jobs handed to forked worker processes: a forked child inherits this table as it
 # was at fork time, so only (job id, chunk index) cross the process boundary, and
 # the scans come back through shared memory (one slot per chunk in flight).
-_JOBS: dict[int, tuple[Callable[[int, NDArray], None], list[int], NDArray]] = {}
+_JOBS: dict[int, tuple[Callable[[int, NDArray], None], list[int], NDArray, bool]] = {}
 
 # glibc malloc settings for processes that render [bytes]: serve every chunk-sized
 # temporary from the heap, and keep up to this much free heap instead of trimming it.
@@ -71,9 +71,28 @@ def keep_heap() -> None:
 
 
 def _run_job(job: int, i: int) -> int:
-    work, sizes, slots = _JOBS[job]
-    work(i, slots[i % len(slots), : sizes[i]])
+    work, sizes, slots, whole = _JOBS[job]
+    if whole:  # slots is the whole shared output: chunk i's own rows
+        start = sum(sizes[:i])
+        work(i, slots[start : start + sizes[i]])
+    else:
+        work(i, slots[i % len(slots), : sizes[i]])
     return sizes[i]
+
+
+def forks(n_chunks: int, workers: int) -> bool:
+    """Whether :func:`_map_in_order` renders ``n_chunks`` in forked workers."""
+    serial = workers == 1 or n_chunks < 2 * workers or mp.current_process().daemon
+    return not serial and "fork" in mp.get_all_start_methods()
+
+
+def shared_empty(shape: tuple[int, ...], dtype: np.dtype) -> NDArray:
+    """An uninitialised array in anonymous shared memory, writable by forked workers.
+
+    The mapping lives as long as the array (its buffer holds it).
+    """
+    size = max(int(np.prod(shape)) * np.dtype(dtype).itemsize, 1)
+    return np.frombuffer(mmap.mmap(-1, size), dtype=dtype, count=int(np.prod(shape))).reshape(shape)
 
 
 def _map_in_order(
@@ -83,12 +102,15 @@ def _map_in_order(
     slot_shape: tuple[int, ...],
     dtype: np.dtype,
     out: NDArray | None = None,
+    shared_out: bool = False,
 ) -> Iterator[tuple[int, NDArray]]:
     """``(i, chunk i)`` in order; chunks rendered in ``workers`` forked processes when worth it.
 
     ``work(i, dst)`` fills ``dst``, an array of ``(sizes[i], *slot_shape[1:])``.
     With ``out`` (all chunks back to back) every chunk lands there and the yielded
-    arrays are views of it; without it each yielded chunk is a fresh array.
+    arrays are views of it; without it each yielded chunk is a fresh array. When
+    ``shared_out`` says ``out`` came from :func:`shared_empty`, workers write into
+    it directly; otherwise their chunks come back through a few shared slots.
 
     At most ``2 * workers`` chunks (each at most ``slot_shape``) are in flight, so
     memory stays bounded for any run length. Without ``fork``, inside a daemonic
@@ -101,18 +123,20 @@ def _map_in_order(
             return out[offsets[i] : offsets[i + 1]]
         return np.empty((sizes[i], *slot_shape[1:]), dtype=dtype)
 
-    serial = workers == 1 or len(sizes) < 2 * workers or mp.current_process().daemon
-    if serial or "fork" not in mp.get_all_start_methods():
+    if not forks(len(sizes), workers):
         for i in range(len(sizes)):
             dst = destination(i)
             work(i, dst)
             yield i, dst
         return
+    if out is not None and shared_out:
+        yield from _map_shared(work, sizes, workers, out, offsets)
+        return
     n_slots = 2 * workers
     shared = mmap.mmap(-1, n_slots * int(np.prod(slot_shape)) * np.dtype(dtype).itemsize)
     slots = np.frombuffer(shared, dtype=dtype).reshape(n_slots, *slot_shape)
     job = id(work)
-    _JOBS[job] = (work, sizes, slots)
+    _JOBS[job] = (work, sizes, slots, False)
     try:
         ctx = mp.get_context("fork")
         with ProcessPoolExecutor(workers, mp_context=ctx, initializer=_die_with_parent) as pool:
@@ -130,3 +154,28 @@ def _map_in_order(
         del _JOBS[job]
         del slots
         shared.close()
+
+
+def _map_shared(
+    work: Callable[[int, NDArray], None],
+    sizes: list[int],
+    workers: int,
+    out: NDArray,
+    offsets: NDArray[np.int64],
+) -> Iterator[tuple[int, NDArray]]:
+    """:func:`_map_in_order` into an output in shared memory (:func:`shared_empty`).
+
+    Workers write their chunks in place, so nothing is copied, and every chunk is
+    queued at once (no slot has to be freed first).
+    """
+    job = id(work)
+    _JOBS[job] = (work, sizes, out, True)
+    try:
+        ctx = mp.get_context("fork")
+        with ProcessPoolExecutor(workers, mp_context=ctx, initializer=_die_with_parent) as pool:
+            futures = [pool.submit(_run_job, job, i) for i in range(len(sizes))]
+            for i, fut in enumerate(futures):
+                fut.result()
+                yield i, out[offsets[i] : offsets[i + 1]]
+    finally:
+        del _JOBS[job]
