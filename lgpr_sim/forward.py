@@ -61,6 +61,7 @@ from lgpr_sim.world import World
 
 FULL_SCALE = 1.5  # amplitude mapped to the uint8 range [-]
 TAIL_NS = 12.0  # events this long after the window's end are left out [ns]
+SYNTH_BLOCK = 256  # traces per wavelet-synthesis block (about 1 MB of spectra)
 
 
 def route_channel_points(
@@ -320,9 +321,17 @@ class _NoiseBank:
         # Row i >= ROWS is row i - ROWS with its sign flipped: one gather per chunk.
         np.negative(drawn, out=self.bank[self.ROWS :])
 
+    def pick(self, rng: np.random.Generator, n_traces: int) -> NDArray[np.int64]:
+        """Random signed rows for ``n_traces`` traces (one integer each)."""
+        return rng.integers(0, 2 * self.ROWS, size=n_traces)
+
+    def rows(self, pick: NDArray[np.int64]) -> NDArray[np.float32]:
+        """The noise traces ``(len(pick), samples)`` of picked rows."""
+        return np.take(self.bank, pick, axis=0)
+
     def add_to(self, rng: np.random.Generator, traces: NDArray[np.float32]) -> None:
         """Add one random signed bank row to each row of ``traces`` ``(n, samples)``, in place."""
-        traces += np.take(self.bank, rng.integers(0, 2 * self.ROWS, size=len(traces)), axis=0)
+        traces += self.rows(self.pick(rng, len(traces)))
 
 
 def _simulate_chunk(
@@ -355,20 +364,28 @@ def _simulate_chunk(
     sc = world.scatterers_near(float(s.min()) - FOOTPRINT_POINT, float(s.max()) + FOOTPRINT_POINT)
     scatterer_events(ev, col, s, u, ax, sc, radar, coupling)
 
-    spectrum = scipy.fft.rfft(ev.impulses(), axis=1, overwrite_x=True)
-    if wavelet.dtype == np.float32:  # a real spectrum, repeated for (re, im)
-        spectrum.view(np.float32)[...] *= wavelet
-    else:
-        spectrum *= wavelet
-    traces = scipy.fft.irfft(spectrum, n=radar.fft_size, axis=1, overwrite_x=True)
-    jitter = 1.0 + radar.gain_jitter * rng.standard_normal((k * n_ch, 1), dtype=np.float32)
+    n = k * n_ch
+    jitter = 1.0 + radar.gain_jitter * rng.standard_normal((n, 1), dtype=np.float32)
+    pick = noise.pick(rng, n)
     if radar.output_dtype == "uint8":
-        scaled = traces[:, : radar.samples]
+        scaled = np.empty((n, radar.samples), dtype=np.float32)
     else:  # the last steps write the float32 output in place
-        scaled = out.reshape(k * n_ch, radar.samples)
-    np.multiply(traces[:, : radar.samples], gain, out=scaled)
-    scaled *= jitter
-    noise.add_to(rng, scaled)
+        scaled = out.reshape(n, radar.samples)
+    impulses = ev.impulses()
+    # Blocks of traces whose spectra and traces stay in cache: the same arithmetic
+    # per trace as one big transform, at about half the time (memory-bound otherwise).
+    for a in range(0, n, SYNTH_BLOCK):
+        rows = slice(a, a + SYNTH_BLOCK)
+        spectrum = scipy.fft.rfft(impulses[rows], axis=1, overwrite_x=True)
+        if wavelet.dtype == np.float32:  # a real spectrum, repeated for (re, im)
+            spectrum.view(np.float32)[...] *= wavelet
+        else:
+            spectrum *= wavelet
+        traces = scipy.fft.irfft(spectrum, n=radar.fft_size, axis=1, overwrite_x=True)
+        block = scaled[rows]
+        np.multiply(traces[:, : radar.samples], gain, out=block)
+        block *= jitter[rows]
+        block += noise.rows(pick[rows])
     if radar.output_dtype == "uint8":
         quantised = np.clip(np.rint(128.0 + 127.0 * scaled / FULL_SCALE), 0, 255)
         out[...] = quantised.reshape(k, n_ch, radar.samples)
