@@ -170,7 +170,9 @@ def layer_events(
     first_below = np.searchsorted(zc, zz[:, :k], side="right")
     # Each reflection sees the transmission of the interfaces above its own bin.
     own_bin = col.flat_index(at, zz) - at * n_bins
-    above_count = (own_bin[:, :, None] >= first_below[:, None, :]).sum(axis=2)
+    above_count = np.zeros_like(own_bin)
+    for j in range(k):
+        above_count += own_bin >= first_below[:, j : j + 1]
     seen = np.take_along_axis(running, np.minimum(above_count, np.arange(k + 1)), axis=1)
     amp = seen * r * col.attenuation_at(at, zz)
     amp /= np.maximum(2.0 * (col.air_gap[:, None] + zz), 0.05)  # two-way path [m]

@@ -19,7 +19,6 @@ from lgpr_sim.parallel import keep_heap
 from lgpr_sim.physics import reflection_coefficient
 
 
-
 @pytest.fixture(scope="module")
 def world():
     # Crossing utilities in trenches every few metres: backfill and trench bottoms appear.
