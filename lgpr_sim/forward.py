@@ -139,6 +139,9 @@ def simulate_channel_scans(
     Returns
     -------
     (n_scans, channels, samples) float32, or uint8 when ``radar.output_dtype == "uint8"``.
+        When worker processes render it, the array lives in anonymous shared
+        memory (they write their chunks in place): a process forked later shares
+        it rather than copying it on write.
     """
     dtype = np.uint8 if radar.output_dtype == "uint8" else np.float32
     shape = (len(channel_su), radar.channels, radar.samples)
