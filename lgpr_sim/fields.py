@@ -10,6 +10,7 @@ interpolation), so they are correlated over about one lattice spacing.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -23,9 +24,13 @@ _M2 = np.uint64(0x94D049BB133111EB)
 
 
 def _mix(z: NDArray[np.uint64]) -> NDArray[np.uint64]:
-    z = (z ^ (z >> np.uint64(30))) * _M1
-    z = (z ^ (z >> np.uint64(27))) * _M2
-    return z ^ (z >> np.uint64(31))
+    """splitmix64's finaliser, in place on ``z`` (a temporary of the caller's)."""
+    z ^= z >> np.uint64(30)
+    z *= _M1
+    z ^= z >> np.uint64(27)
+    z *= _M2
+    z ^= z >> np.uint64(31)
+    return z
 
 
 def hash_uniform(key: int, *coords: ArrayLike) -> NDArray[np.float64]:
@@ -36,12 +41,22 @@ def hash_uniform(key: int, *coords: ArrayLike) -> NDArray[np.float64]:
     >>> bool(np.all(a == b)) and bool(np.all((a > 0) & (a < 1)))
     True
     """
+    return _hash(np.asarray(np.uint64(key % 2**64)), coords)
+
+
+def _hash(h: NDArray[np.uint64], coords: tuple[ArrayLike, ...]) -> NDArray[np.float64]:
+    """:func:`hash_uniform` from keys ``h`` (any shape broadcasting with the coordinates)."""
     with np.errstate(over="ignore"):
-        h = np.asarray(np.uint64(key % 2**64))
         for c in coords:
             c64 = np.asarray(c, dtype=np.int64).astype(np.uint64)
-            h = _mix(h ^ (c64 * _GOLDEN + np.uint64(0x632BE59BD9B4E019)))
-    return ((h >> np.uint64(11)).astype(np.float64) + 0.5) * 2.0**-53
+            c64 *= _GOLDEN
+            c64 += np.uint64(0x632BE59BD9B4E019)
+            h = _mix(h ^ c64)
+        h >>= np.uint64(11)
+    out = h.astype(np.float64)
+    out += 0.5
+    out *= 2.0**-53
+    return out
 
 
 def hash_normal(key: int, *coords: ArrayLike) -> NDArray[np.float64]:
@@ -95,6 +110,9 @@ def _node_split(code: NDArray[np.int64]) -> tuple[NDArray[np.int64], NDArray[np.
     return code >> 32, (code & 0xFFFFFFFF) - 2**31
 
 
+# Corners (i0, j0), (i0 + 1, j0), (i0, j0 + 1), (i0 + 1, j0 + 1) of _corners, sorted by node.
+_NODE_ORDER = np.array([0, 2, 1, 3])
+
 # Value noise of one octave has a variance below 1; this restores unit variance
 # (sqrt of the mean sum of squared smoothstep-bilinear weights: (2 * 13/35)^2 ** 0.5).
 _VALUE_NOISE_STD = 0.7428
@@ -121,6 +139,10 @@ class Field2D:
 
     def __call__(self, s: ArrayLike, u: ArrayLike) -> NDArray[np.float64]:
         """Field values at points ``(s, u)`` [m] of any (broadcast) shape."""
+        return field_stack((self,), s, u)[..., 0]
+
+    def one_by_one(self, s: ArrayLike, u: ArrayLike) -> NDArray[np.float64]:
+        """:meth:`__call__` computed directly (the reference :func:`field_stack` matches)."""
         s, u = np.broadcast_arrays(np.asarray(s, np.float64), np.asarray(u, np.float64))
         total = np.zeros(s.shape)
         for octave, amp in ((0, 1.0), (1, 0.5)):
@@ -131,6 +153,52 @@ class Field2D:
             vals = hash_normal(self.key, ui, uj, octave)[node]
             total += amp * np.sum(w * vals, axis=-1)
         return total / (_VALUE_NOISE_STD * np.sqrt(1.25))
+
+
+def field_stack(fields: Sequence[Field2D], s: ArrayLike, u: ArrayLike) -> NDArray[np.float64]:
+    """Several fields at the same points, ``(*shape, len(fields))``.
+
+    Bit for bit ``np.stack([f.one_by_one(s, u) for f in fields], axis=-1)``, but all fields go
+    through each step at once (weights, the nodes of every field's lattice, one
+    hash pass), corner by corner without stacking: the forward model evaluates
+    nine smooth fields per column. Scattered points, whose lattice boxes would be
+    large, take the fields one by one.
+    """
+    s, u = np.broadcast_arrays(np.asarray(s, np.float64), np.asarray(u, np.float64))
+    shape = s.shape
+    s, u = s.ravel()[None], u.ravel()[None]
+    n_fields = len(fields)
+    keys = np.array([f.key % 2**64 for f in fields], dtype=np.uint64)
+    spacing = np.array([[f.spacing_s, f.spacing_u] for f in fields]).reshape(-1, 2, 1)
+    total = np.zeros((n_fields, s.size))
+    for octave, amp in ((0, 1.0), (1, 0.5)):
+        scale = 2.0**octave
+        gs, gu = s / (spacing[:, 0] / scale), u / (spacing[:, 1] / scale)
+        i0, j0 = np.floor(gs).astype(np.int64), np.floor(gu).astype(np.int64)
+        ws, wu = _smoothstep(gs - i0), _smoothstep(gu - j0)
+        lo_i, lo_j = i0.min(axis=1, keepdims=True), j0.min(axis=1, keepdims=True)
+        nj = j0.max(axis=1, keepdims=True) + 2 - lo_j
+        sizes = ((i0.max(axis=1, keepdims=True) + 2 - lo_i) * nj).ravel()
+        if np.any(sizes > 16 * s.size):  # as _distinct_nodes: too sparse for a box
+            values = [f.one_by_one(s[0], u[0]) for f in fields]
+            return np.stack(values, axis=-1).reshape(*shape, n_fields)
+        start = (np.cumsum(sizes) - sizes)[:, None]
+        owner = np.repeat(np.arange(n_fields), sizes)
+        grid_i, grid_j = np.divmod(np.arange(int(sizes.sum())) - start[owner, 0], nj[owner, 0])
+        grid_i += lo_i[owner, 0]
+        grid_j += lo_j[owner, 0]
+        vals = ndtri(_hash(keys[owner], (grid_i, grid_j, octave)))
+        base = start + (i0 - lo_i) * nj + (j0 - lo_j)  # node of corner (i0, j0)
+        # Corners (i0, j0), (i0 + 1, j0), (i0, j0 + 1), (i0 + 1, j0 + 1), summed in
+        # that order as np.sum(w * vals, axis=-1) does.
+        not_s, not_u = 1 - ws, 1 - wu
+        value = (not_s * not_u) * vals[base]
+        value += (ws * not_u) * vals[base + nj]
+        value += (not_s * wu) * vals[base + 1]
+        value += (ws * wu) * vals[base + nj + 1]
+        total += amp * value
+    total /= _VALUE_NOISE_STD * np.sqrt(1.25)
+    return np.moveaxis(total, 0, -1).reshape(*shape, n_fields)
 
 
 @dataclass(frozen=True)
@@ -165,20 +233,23 @@ class DepthTexture:
             octaves.append((self.key + 1, self.coarse_spacing, cw))
         # One sparse interpolation matrix over the lattice nodes of every octave.
         tables, weights, columns, offset = [], [], [], 0
+        bins = np.arange(self.n_bins if n_bins is None else n_bins, dtype=np.int64)
         for key, spacing, amp in octaves:
             ii, jj, w = _corners(s, u, spacing, spacing)
             ui, uj, node = _distinct_nodes(ii, jj)
-            bins = np.arange(self.n_bins if n_bins is None else n_bins, dtype=np.int64)
             tables.append(hash_normal(key, ui[:, None], uj[:, None], bins[None, :]))
-            weights.append(w * (amp / _VALUE_NOISE_STD))
-            columns.append(node + offset)
+            # Corners in the order of their node numbers, (i, j) lexicographic, as
+            # scipy's canonical CSR keeps them (the matrix product sums in that order).
+            weights.append((w * (amp / _VALUE_NOISE_STD))[:, _NODE_ORDER])
+            columns.append(node[:, _NODE_ORDER] + offset)
             offset += len(ui)
         table = np.concatenate(tables).astype(np.float32)
-        rows = np.repeat(np.arange(len(s)), 4 * len(octaves))
+        per_row = 4 * len(octaves)
         interp = scipy.sparse.csr_matrix(
             (
                 np.concatenate(weights, axis=1).ravel().astype(np.float32),
-                (rows, np.concatenate(columns, axis=1).ravel()),
+                np.concatenate(columns, axis=1).ravel(),
+                np.arange(0, per_row * len(s) + 1, per_row),
             ),
             shape=(len(s), offset),
         )
