@@ -293,6 +293,7 @@ def aggregate(results: Sequence[dict]) -> dict[str, Any]:
         p = r["point"]
         if "chance_recall_at_1" in r:
             out["chance_recall_at_1"].append(r["chance_recall_at_1"])
+        out["tolerance_m"] = p["tolerance_m"]
         if p["axis"] == "heat":
             key = (p["set"]["rain_mm"], p["set"]["lateral_offset"])
             for m, res in r["methods"].items():

@@ -50,8 +50,11 @@ def plot_sweep_curves(agg: dict[str, Any], path: Path, figure: str = "recall_at_
             ax.set_yscale("log")
     for ax in axes[len(axes_names) :]:
         ax.set_visible(False)
+    label = LABELS.get(figure, figure)
+    if figure == "recall_at_1" and "tolerance_m" in agg:
+        label = f"Recall@1 (|error| <= {agg['tolerance_m']:g} m)"
     for ax in axes[::cols]:
-        ax.set_ylabel(LABELS.get(figure, figure))
+        ax.set_ylabel(label)
     axes[0].legend(fontsize=8)
     fig.suptitle(
         f"{LABELS.get(figure, figure)} against each parameter; distance protocol (a frame every "
@@ -89,7 +92,8 @@ def plot_heat_map(agg: dict[str, Any], path: Path) -> Path:
         ax.set_xlabel("lateral offset from the mapped lane [m]")
         ax.set_title(method)
     axes[0].set_ylabel("rain [mm] (rainy preset)")
-    fig.colorbar(image, ax=list(axes), label="Recall@1 (mean over seeds)")
+    tol = f", |error| <= {agg['tolerance_m']:g} m" if "tolerance_m" in agg else ""
+    fig.colorbar(image, ax=list(axes), label=f"Recall@1 (mean over seeds{tol})")
     chance = agg.get("chance_recall_at_1") or []
     level = f"; chance Recall@1 {np.mean(chance):.3f}" if chance else ""
     fig.suptitle(f"Robustness map: rain x lane offset, distance protocol{level}", fontsize=10)
