@@ -286,6 +286,11 @@ def _call(evaluate: Callable[[Point], dict], point: Point) -> dict:
     return evaluate(point)
 
 
+def _in_config_order(result: dict) -> list[tuple[str, dict]]:
+    """A point's method results in the order the sweep lists its methods (stable colours)."""
+    return [(m, result["methods"][m]) for m in result["point"]["methods"]]
+
+
 def aggregate(results: Sequence[dict]) -> dict[str, Any]:
     """Curves per axis and method: values, mean, min and max over seeds; the heat map."""
     out: dict[str, Any] = {"curves": {}, "heat": {}, "chance_recall_at_1": []}
@@ -296,11 +301,11 @@ def aggregate(results: Sequence[dict]) -> dict[str, Any]:
         out["tolerance_m"] = p["tolerance_m"]
         if p["axis"] == "heat":
             key = (p["set"]["rain_mm"], p["set"]["lateral_offset"])
-            for m, res in r["methods"].items():
+            for m, res in _in_config_order(r):
                 out["heat"].setdefault(m, {}).setdefault(key, []).append(res["recall_at_1"])
             continue
         x = p["set"][p["axis"]]
-        for m, res in r["methods"].items():
+        for m, res in _in_config_order(r):
             for figure, v in res.items():
                 slot = out["curves"].setdefault(p["axis"], {}).setdefault(m, {})
                 slot.setdefault(figure, {}).setdefault(x, []).append(v)
