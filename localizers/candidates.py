@@ -46,20 +46,23 @@ def distinctness(
     """
     n, n_map = best.shape
     blocks = block_max(best) if blocks is None else blocks
-    nb = blocks.shape[1]
     flat = np.arange(n)
     first = np.argmax(blocks, axis=1) * BLOCK  # the best frame is in the best block
     inner = np.minimum(first[:, None] + np.arange(BLOCK), n_map - 1)
     j1 = inner[flat, np.argmax(best[flat[:, None], inner], axis=1)]
     b1 = best[flat, j1].astype(np.float64)
     finite = np.isfinite(blocks)
-    ref = np.where(finite, blocks, 0.0).sum(axis=1, dtype=np.float64) / np.maximum(
-        finite.sum(axis=1), 1
+    ref = np.add.reduce(blocks, axis=1, dtype=np.float64, where=finite) / np.maximum(
+        np.count_nonzero(finite, axis=1), 1
     )
     lo, hi = j1 - exclusion, j1 + exclusion  # excluded frames
     blo, bhi = np.maximum(lo, 0) // BLOCK, np.minimum(hi, n_map - 1) // BLOCK  # blocks touched
-    bcols = np.arange(nb)[None, :]
-    b2 = np.where((bcols < blo[:, None]) | (bcols > bhi[:, None]), blocks, -np.inf).max(axis=1)
+    # the best block outside the touched ones: mask those (at most `touched` per row)
+    touched = (2 * exclusion + BLOCK - 1) // BLOCK + 1
+    steps = np.arange(touched)[None, :]
+    masked = blocks.copy()
+    masked[flat[:, None], np.minimum(blo[:, None] + steps, bhi[:, None])] = -np.inf
+    b2 = masked.max(axis=1)
     # frames of the touched blocks that lie outside the window
     span = np.arange((2 * exclusion // BLOCK + 2) * BLOCK)[None, :]
     cols = blo[:, None] * BLOCK + span
@@ -96,7 +99,7 @@ def _top_k_columns(
     vals = np.where(cols < n_map, best[np.arange(n)[:, None], np.minimum(cols, n_map - 1)],
                     -np.inf)  # fmt: skip
     pick = np.argpartition(-vals, k - 1, axis=1)[:, :k]
-    return np.take_along_axis(cols, pick, axis=1)
+    return cols[np.arange(n)[:, None], pick]
 
 
 def top_k(
@@ -118,10 +121,10 @@ def top_k(
     n, n_map = best.shape
     if nms_radius == 0:
         part = _top_k_columns(best, k, blocks)
-        vals = np.take_along_axis(best, part, axis=1)
+        rows = np.arange(n)[:, None]
+        vals = best[rows, part]
         order = np.lexsort((part, -vals), axis=1)
-        idx = np.take_along_axis(part, order, axis=1)
-        return idx.astype(np.int64), np.take_along_axis(vals, order, axis=1)
+        return part[rows, order].astype(np.int64), vals[rows, order]
     idx = np.empty((n, k), np.int64)
     vals = np.empty((n, k), np.float32)
     rows, flat = np.arange(n)[:, None], np.arange(n)

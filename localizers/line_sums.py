@@ -21,6 +21,7 @@ sums (the reference loop, the streaming matcher) uses :func:`tree_sum`.
 from __future__ import annotations
 
 import functools
+import math
 import threading
 from dataclasses import dataclass
 
@@ -293,6 +294,8 @@ class StreamingLineSums:
         for i in range(1, len(plan.patterns)):
             depth[plan.left[i]] = max(depth[plan.left[i]], plan.length(plan.right[i]) + 1)
         self._depth = depth
+        self._period = math.lcm(*depth)
+        self._phase_ops: dict[int, list] = {}
         self._rings = [
             np.zeros((depth[i], max(plan.width(i, n_map), 0)), np.float32)
             for i in range(len(plan.patterns))
@@ -309,6 +312,41 @@ class StreamingLineSums:
         """Forget all rows; the next push is row ``count``."""
         self.count = self.first = count
 
+    def _steady_ops(self, t: int) -> list | None:
+        """The operations of a full window's push at row ``t``, as views (None: not cached).
+
+        Ring slots repeat with the period ``lcm(depths)``, so each phase's
+        operations are built once; the Python cost per push is then one call
+        per operation. Not used for single-frame lines or long periods.
+        """
+        if self._period > 64 or 0 in self._top:
+            return None
+        phase = t % self._period
+        ops = self._phase_ops.get(phase)
+        if ops is not None:
+            return ops
+        plan, rings, depth, ops = self.plan, self._rings, self._depth, []
+        for i in range(1, len(plan.patterns)):
+            width = rings[i].shape[1]
+            if width == 0:
+                continue
+            s = phase - plan.length(i) + 1
+            left, right, a, sh = plan.left[i], plan.right[i], plan.split[i], plan.shift[i]
+            first = rings[left][s % depth[left], :width]
+            second = rings[right][(s + a) % depth[right], sh : sh + width]
+            if i in self._top:
+                for v in self._top[i]:
+                    e = self._ends[v]
+                    line = self.by_speed[v, e : e + width]
+                    ops.append((np.add, first, second, line))
+                    ops.append(
+                        (np.maximum, self.best[e : e + width], line, self.best[e : e + width])
+                    )
+            else:
+                ops.append((np.add, first, second, rings[i][s % depth[i]]))
+        self._phase_ops[phase] = ops
+        return ops
+
     def push(self, row: NDArray[np.float32]) -> bool:
         """Add row ``count``; returns True once a full window's result is in :attr:`best`.
 
@@ -322,6 +360,12 @@ class StreamingLineSums:
         full = t + 1 - self.first >= self.length
         if full:
             self.best.fill(-np.inf)
+        ops = self._steady_ops(t) if full else None
+        if ops is not None:  # every pattern completes a start: replay the prepared operations
+            for fn, first, second, out in ops:
+                fn(first, second, out=out)
+            self.count = t + 1
+            return True
         for i in range(1, len(plan.patterns)):
             width = rings[i].shape[1]
             s = t - plan.length(i) + 1  # the start this row completes

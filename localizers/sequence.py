@@ -452,7 +452,9 @@ class StreamingSequenceMatcher:
         length = min(self._count, dl)
         start = slot + dl - length + 1  # oldest of the last `length` rows, in time order
         if self._sums.push(row):
-            best = self._sums.best[None].copy()
+            best = self._sums.best[None]  # top_k modifies it only with NMS: copy then
+            if self.config.nms_radius:
+                best = best.copy()
             picked = _candidates(best, self._buf, start, dl, dl - 1, self.config,
                                  self._sums.by_speed)  # fmt: skip
         else:
