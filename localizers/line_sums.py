@@ -312,39 +312,28 @@ class StreamingLineSums:
         """Forget all rows; the next push is row ``count``."""
         self.count = self.first = count
 
-    def _steady_ops(self, t: int) -> list | None:
-        """The operations of a full window's push at row ``t``, as views (None: not cached).
+    def _ops(self, t: int, first: int | None) -> list:
+        """The operations of the push of row ``t``, as views into the rings.
 
-        Ring slots repeat with the period ``lcm(depths)``, so each phase's
-        operations are built once; the Python cost per push is then one call
-        per operation. Not used for single-frame lines or long periods.
+        A pattern whose completed start would lie before ``first`` is skipped
+        (``None``: a full window, none is).
         """
-        if self._period > 64 or 0 in self._top:
-            return None
-        phase = t % self._period
-        ops = self._phase_ops.get(phase)
-        if ops is not None:
-            return ops
         plan, rings, depth, ops = self.plan, self._rings, self._depth, []
         for i in range(1, len(plan.patterns)):
             width = rings[i].shape[1]
-            if width == 0:
+            s = t - plan.length(i) + 1  # the start this row completes
+            if width == 0 or (first is not None and s < first):
                 continue
-            s = phase - plan.length(i) + 1
             left, right, a, sh = plan.left[i], plan.right[i], plan.split[i], plan.shift[i]
-            first = rings[left][s % depth[left], :width]
-            second = rings[right][(s + a) % depth[right], sh : sh + width]
+            one = rings[left][s % depth[left], :width]
+            two = rings[right][(s + a) % depth[right], sh : sh + width]
             if i in self._top:
                 for v in self._top[i]:
                     e = self._ends[v]
-                    line = self.by_speed[v, e : e + width]
-                    ops.append((np.add, first, second, line))
-                    ops.append(
-                        (np.maximum, self.best[e : e + width], line, self.best[e : e + width])
-                    )
+                    line, best = self.by_speed[v, e : e + width], self.best[e : e + width]
+                    ops += [(np.add, one, two, line), (np.maximum, best, line, best)]
             else:
-                ops.append((np.add, first, second, rings[i][s % depth[i]]))
-        self._phase_ops[phase] = ops
+                ops.append((np.add, one, two, rings[i][s % depth[i]]))
         return ops
 
     def push(self, row: NDArray[np.float32]) -> bool:
@@ -354,33 +343,24 @@ class StreamingLineSums:
         frame at window row ``pos`` (``-inf`` where no line fits), like one
         row of :func:`block_best`, and :attr:`by_speed` ``(nV, n_map)`` each
         speed's own.
+
+        Ring slots repeat with the period ``lcm(depths)``, so a full window's
+        operations are built once per phase and replayed: the Python cost per
+        push is then one call per operation.
         """
-        plan, t, rings, depth = self.plan, self.count, self._rings, self._depth
-        rings[0][t % depth[0]] = row
+        t = self.count
+        self._rings[0][t % self._depth[0]] = row
         full = t + 1 - self.first >= self.length
         if full:
             self.best.fill(-np.inf)
-        ops = self._steady_ops(t) if full else None
-        if ops is not None:  # every pattern completes a start: replay the prepared operations
-            for fn, first, second, out in ops:
-                fn(first, second, out=out)
-            self.count = t + 1
-            return True
-        for i in range(1, len(plan.patterns)):
-            width = rings[i].shape[1]
-            s = t - plan.length(i) + 1  # the start this row completes
-            if s < self.first or width == 0:
-                continue
-            left, right, a, sh = plan.left[i], plan.right[i], plan.split[i], plan.shift[i]
-            first = rings[left][s % depth[left], :width]
-            second = rings[right][(s + a) % depth[right], sh : sh + width]
-            if i in self._top:
-                for v in self._top[i]:
-                    e = self._ends[v]
-                    line = np.add(first, second, out=self.by_speed[v, e : e + width])
-                    np.maximum(self.best[e : e + width], line, out=self.best[e : e + width])
-            else:
-                np.add(first, second, out=rings[i][s % depth[i]])
+        if full and self._period <= 64:
+            ops = self._phase_ops.get(t % self._period)
+            if ops is None:
+                ops = self._phase_ops[t % self._period] = self._ops(t % self._period, None)
+        else:
+            ops = self._ops(t, self.first)
+        for fn, one, two, out in ops:
+            fn(one, two, out=out)
         if full:
             for v in self._top.get(0, []):  # single-frame lines (dl = 1)
                 e = self._ends[v]
