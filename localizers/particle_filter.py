@@ -75,6 +75,7 @@ from localizers.base import ODOMETRY_WIDTH, Estimate, Localizer, check_odometry,
 from localizers.descriptors import Descriptor, get_descriptor
 from localizers.pf_config import ParticleFilterConfig, Prior
 from localizers.pf_estimate import ParticleEstimate
+from localizers.pf_informative import INFORMATIVE_START, INJECTED_START, informative_update
 from localizers.pf_inputs import check_positions, require_odometry, unusable
 from localizers.pf_likelihood import (
     SnrEstimator,
@@ -272,6 +273,7 @@ class ParticleFilterLocalizer(Localizer):
         self._track_llr_fast = 0.0  # ... averaged over fewer frames (confident needs both >= 0)
         self._tracking_m = 0.0  # distance driven since the lost detector last said "lost" [m]
         self._z = np.zeros(cfg.n_particles)  # standardised similarity of the last update
+        self._info = np.full(cfg.n_particles, INFORMATIVE_START)  # P(scans informative)
         self._fixed = False  # a confident fix (or a start prior) anchors the odometry bound
         self._since_fix_m = 0.0  # distance driven since the last confident fix [m]
         self._since_inject_m = 0.0  # ... since the kidnap prior was last placed [m]
@@ -491,7 +493,15 @@ class ParticleFilterLocalizer(Localizer):
         log_lik, kappa = self._log_likelihood(sim, ds)
         if np.isnan(log_lik).any() or np.isposinf(log_lik).any():
             return False
-        log_w = log_w_prev + kappa * log_lik
+        if cfg.likelihood == "calibrated" and cfg.informative_switch > 0.0:
+            # Each particle's "these scans are informative" state (pf_informative):
+            # its weight takes p L^kappa + (1 - p).
+            self._info, increment = informative_update(
+                self._info, log_lik, kappa, cfg.informative_switch
+            )
+            log_w = log_w_prev + increment
+        else:
+            log_w = log_w_prev + kappa * log_lik
         log_norm = _logsumexp(log_w)
         if not math.isfinite(log_norm):  # every particle has zero likelihood
             return False
@@ -580,6 +590,7 @@ class ParticleFilterLocalizer(Localizer):
         self._s = self._s[keep]
         self._u = self._u[keep]
         self._k = self._k[keep]
+        self._info = self._info[keep]
         kidnap_mass = min(0.5, cfg.kidnap_rate_per_m * self._since_inject_m)
         if cfg.kidnap_rate_per_m > 0 and kidnap_mass <= 0.0:
             p_inject = 0.0  # no distance driven, no prior mass for a jump
@@ -588,6 +599,8 @@ class ParticleFilterLocalizer(Localizer):
             self._s[fresh] = self.rng.uniform(self._p0, self._p1, len(fresh))
             self._u[fresh] = self._uniform_lateral(len(fresh))
             self._k[fresh] = self._draw_scale(len(fresh))
+            if cfg.informative_switch > 0.0:
+                self._info[fresh] = INJECTED_START
             self._injected = len(fresh) / n
         self._log_w = np.full(n, -math.log(n))
         if p_inject > 0.0 and cfg.kidnap_rate_per_m > 0 and 0 < len(fresh) < n:
@@ -667,11 +680,13 @@ class ParticleFilterLocalizer(Localizer):
         # confirm_lengths correlation lengths of driving (a kidnapped cloud is
         # still tight for a few frames, and a wrong place can look right for a
         # frame or two).
+        informative = float(np.dot(w, self._info))
         consistent = cfg.likelihood != "calibrated" or (
             self._track_llr >= 0.0
             and self._track_llr_fast >= 0.0
             and self._tracking_m >= cfg.confirm_lengths * self.correlation_length_m
             and self.tracker.challenged == 0
+            and informative >= 0.5
         )
         self._confident = self._tight and ratio >= cfg.confident_min_ratio and consistent
         if self._confident:
@@ -702,6 +717,7 @@ class ParticleFilterLocalizer(Localizer):
                 "z_mean": z_mean,
                 "switched": float(self.tracker.switched),
                 "track_llr": self._track_llr,
+                "informative": informative,
             },
         )
 

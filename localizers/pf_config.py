@@ -89,6 +89,16 @@ class ParticleFilterConfig:
         the true place looks like a wrong one and flattens the evidence that
         would recover it; a stretch of uninformative scans (lane change) is
         left to ``outlier_prob`` and the odometry-consistency prior.
+    informative_switch : float
+        Probability per correlation length that the scans switch between
+        informative and uninformative (the per-particle two-state model of
+        :mod:`localizers.pf_informative`), in [0, 0.5]; 0: always informative
+        (off, the default). 0.1: a spell of rain or another lane lasts about
+        ten lengths (80 m) on average. While on, an estimate is confident only
+        while "informative" holds at least half the (weighted) probability.
+        Off by default: on the evaluation worlds 0.1 keeps the lane change
+        within the bound where it failed (world 11) but makes kidnap
+        recovery about 70 % longer (see the note of issue 16, pf4).
     motion_noise_frac : float
         Along-track noise standard deviation per metre driven [m/m].
     motion_noise_floor_m : float
@@ -226,6 +236,7 @@ class ParticleFilterConfig:
     lost_fast_rate: float = 0.5
     confirm_lengths: float = 1.0
     reference_snr_weights: bool = True
+    informative_switch: float = 0.0
     motion_noise_frac: float = 0.05
     motion_noise_floor_m: float = 0.01
     odometry_scale_std: float = 0.01
@@ -309,6 +320,12 @@ class ParticleFilterConfig:
             "0 < alpha_slow < alpha_fast <= 1",
         )
         _require(self.estimator in ("mode", "mean"), "estimator", self.estimator, "mode or mean")
+        _require(
+            _finite(self.informative_switch) and 0 <= self.informative_switch <= 0.5,
+            "informative_switch",
+            self.informative_switch,
+            "finite, in [0, 0.5]",
+        )
         for name in ("snr_gate", "reference_snr_weights"):
             _require(
                 isinstance(getattr(self, name), bool), name, getattr(self, name), "True or False"

@@ -398,6 +398,8 @@ def test_descriptor_type_is_checked(prior_map) -> None:
         ({"confirm_lengths": -1.0}, "confirm_lengths"),
         ({"lost_fast_rate": 0.0}, "lost_fast_rate"),
         ({"reference_snr_weights": 1}, "reference_snr_weights"),
+        ({"informative_switch": 0.6}, "informative_switch"),
+        ({"informative_switch": float("nan")}, "informative_switch"),
     ],
 )
 def test_config_validation(changes: dict, match: str) -> None:
@@ -475,3 +477,29 @@ def test_kidnap_recovers_with_no_false_fix_before(ground, prior_map) -> None:
     fixed = np.flatnonzero(conf[100:] & (err[100:] <= 2.0))
     assert len(fixed) and fixed[0] < 60  # recovered
     assert not np.any(conf[100 : 100 + fixed[0]] & (err[100 : 100 + fixed[0]] > 5.0))
+
+
+def test_uninformative_stretch_is_recognised_and_never_confident(ground, prior_map) -> None:
+    """Scans 60-179 (24 m) come from unrelated ground: no place looks right.
+
+    The shared "informative" state must fall below one half during the stretch
+    (no fix is claimed then), come back above 0.9 on the mapped ground, and the
+    estimate must stay within the odometry bound throughout.
+    """
+    scans, odo, true = drive(ground, np.full(240, 0.2), start_m=5.0, seed=4)
+    other = SyntheticGround(np.random.default_rng(9), MAP_LENGTH_M + 5.0)
+    scans[60:180] = other.scans(true[60:180], noise=0.7, rng=np.random.default_rng(6))
+    pf = make_pf(prior_map, informative_switch=0.1)
+    pf.prior = Prior(position_m=5.0, std_m=0.5)
+    est = pf.localize(scans, odo)
+    p = np.array([e.diagnostics["informative"] for e in est])
+    conf = np.array([e.confident for e in est])
+    err = errors(est, true)
+    assert p[20:60].min() > 0.9 and p[220:].min() > 0.9  # informative on the map's ground
+    assert np.median(p[100:180]) < 0.5  # ... not on the unrelated ground
+    assert not np.any(conf & (p < 0.5))
+    assert np.all(err <= 2.0 + 0.02 * np.cumsum(np.abs(odo[:, 0])))
+    assert conf[220:].all() and err[220:].max() < 0.3
+    off = make_pf(prior_map)  # the default: off, the scans are always informative
+    off.prior = Prior(position_m=5.0, std_m=0.5)
+    assert min(e.diagnostics["informative"] for e in off.localize(scans, odo)) > 0.999
