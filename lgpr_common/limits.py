@@ -38,7 +38,7 @@ from __future__ import annotations
 import contextlib
 import math
 import os
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 
 from lgpr_common.errors import ConfigError
 
@@ -82,36 +82,29 @@ def override(**caps: float) -> Iterator[None]:
         _overrides.update(saved)
 
 
-def _check(kind: str, what: str, estimate: float, hint: str, fmt: str) -> None:
+def _check(kind: str, what: str, estimate: float, hint: str, fmt: Callable[[float], str]) -> None:
     limit = cap(kind)
     if not math.isfinite(estimate) or estimate > limit:
         tip = f"{hint}; " if hint else ""
         raise SizeLimitError(
-            f"{what}: about {fmt.format(estimate)} needed, cap {kind} = {fmt.format(limit)} "
+            f"{what}: about {fmt(estimate)} needed, cap {kind} = {fmt(limit)} "
             f"({tip}set {_ENV[kind]} to allow more)"
         )
 
 
 def check_count(what: str, estimate: float, *, hint: str = "") -> None:
     """Raise :class:`SizeLimitError` if ``estimate`` items exceed ``max_items``."""
-    _check("max_items", what, float(estimate), hint, "{:.3g}")
+    _check("max_items", what, float(estimate), hint, "{:.3g}".format)
 
 
 def check_steps(what: str, estimate: float, *, hint: str = "") -> None:
     """Raise :class:`SizeLimitError` if ``estimate`` loop steps exceed ``max_steps``."""
-    _check("max_steps", what, float(estimate), hint, "{:.3g}")
+    _check("max_steps", what, float(estimate), hint, "{:.3g}".format)
 
 
 def check_bytes(what: str, estimate: float, *, hint: str = "") -> None:
     """Raise :class:`SizeLimitError` if ``estimate`` bytes exceed ``max_bytes``."""
-    limit = cap("max_bytes")
-    estimate = float(estimate)
-    if not math.isfinite(estimate) or estimate > limit:
-        tip = f"{hint}; " if hint else ""
-        raise SizeLimitError(
-            f"{what}: about {_gib(estimate)} needed, cap max_bytes = {_gib(limit)} "
-            f"({tip}set LGPR_MAX_BYTES to allow more)"
-        )
+    _check("max_bytes", what, float(estimate), hint, _gib)
 
 
 def _gib(n: float) -> str:

@@ -72,9 +72,6 @@ class LinePlan:
     hi : tuple[int, ...]
         For a block of query rows ``0 .. n - 1``, pattern ``i`` is needed at
         the rows ``0 .. n - 1 + hi[i]``.
-    col_hi : tuple[int, ...]
-        Likewise for a tile of line starts ``c .. c + w - 1``: pattern ``i`` is
-        needed at the starts ``c .. c + w - 1 + col_hi[i]``.
     """
 
     patterns: tuple[tuple[int, ...], ...]
@@ -84,7 +81,6 @@ class LinePlan:
     shift: tuple[int, ...]
     lines: tuple[int, ...]
     hi: tuple[int, ...]
-    col_hi: tuple[int, ...]
 
     def width(self, i: int, n_map: int) -> int:
         """Line starts of pattern ``i`` that fit in a map of ``n_map`` frames."""
@@ -123,15 +119,13 @@ def _plan_of(key: tuple[tuple[int, ...], ...]) -> LinePlan:
         shift.append(p[a])
     lines = tuple(ids[row] for row in key)
     # rows needed per pattern for a block of query rows 0 .. n-1 (as extra rows past n-1)
-    hi, col_hi = [0] * len(patterns), [0] * len(patterns)
+    hi = [0] * len(patterns)
     for i in range(len(patterns) - 1, 0, -1):  # parents before their parts
         hi[left[i]] = max(hi[left[i]], hi[i])
         hi[right[i]] = max(hi[right[i]], hi[i] + split[i])
-        col_hi[left[i]] = max(col_hi[left[i]], col_hi[i])
-        col_hi[right[i]] = max(col_hi[right[i]], col_hi[i] + shift[i])
     return LinePlan(
         patterns, tuple(left), tuple(right), tuple(split), tuple(shift), lines,
-        tuple(hi), tuple(col_hi),
+        tuple(hi),
     )  # fmt: skip
 
 
