@@ -12,6 +12,14 @@ Figures
 - ``seq_match_10000_s``: batch (all-query) sequence matching, 10,000 x 10,000,
   dl 10, V 0.6-1.4 (step 0.1), plain top-15, with distinctness; median of 3
   passes, one thread (``seq_match_10000_s_2threads``: two). Target: < 1 s.
+  Float32 line sums (the default, bit-identical to the streaming matcher).
+- ``seq_match_10000_fixed16_s``: the same with ``precision="fixed16"``
+  (16-bit fixed-point line sums, :mod:`localizers.fixed_point`), one thread
+  (``..._2threads``: two). Beside it, on the same matrix:
+  ``fixed16_top1_agreement`` (queries whose best frame is float32's) and
+  ``fixed16_max_score_error_steps`` (largest top-1 score difference where
+  they agree, in grid steps; at most 0.5 by construction). The benchmark
+  matrix is uniform noise, the worst case for near-ties.
 - ``seq_match_5000_s``: the same at 5,000 x 5,000 (median of 3).
 - ``seq_match_10000_floor_s``: the element operations of the line sums
   (:mod:`localizers.line_sums`, per query row) at this machine's measured
@@ -42,6 +50,7 @@ from collections.abc import Callable
 import numpy as np
 
 from localizers.descriptors import get_descriptor
+from localizers.fixed_point import FixedPoint, value_range
 from localizers.rerank import RerankConfig
 from localizers.sequence import SequenceMatchConfig, match_sequences, match_sequences_loop
 from localizers.sequence_localizer import SequenceLocalizer
@@ -96,12 +105,17 @@ def bench_ncc(rng: np.random.Generator) -> None:
 
 def bench_sequence(rng: np.random.Generator, quick: bool) -> None:
     cfg = SequenceMatchConfig(dl=10, v_min=0.6, v_max=1.4, v_step=0.1, top_k=15)
-    for n, threads in ((10_000, 1), (10_000, 2), (5000, 1)):
-        s = rng.uniform(-1, 1, size=(n, n)).astype(np.float32)
-        c = cfg.replace(threads=threads)
-        t = times_of(lambda s=s, c=c: match_sequences(s, c), 3)
+    runs = ((10_000, 1, "float32"), (10_000, 2, "float32"), (10_000, 1, "fixed16"),
+            (10_000, 2, "fixed16"), (5000, 1, "float32"))  # fmt: skip
+    big = rng.uniform(-1, 1, size=(10_000, 10_000)).astype(np.float32)
+    found: dict[str, object] = {}
+    for n, threads, precision in runs:
+        s = big[:n, :n]
+        c = cfg.replace(threads=threads, precision=precision)
+        t = times_of(lambda s=s, c=c, p=precision: found.__setitem__(p, match_sequences(s, c)), 3)
+        name = f"seq_match_{n}" + ("_fixed16" if precision == "fixed16" else "") + "_s"
         emit(
-            f"seq_match_{n}_s" + ("" if threads == 1 else f"_{threads}threads"),
+            name + ("" if threads == 1 else f"_{threads}threads"),
             float(np.median(t)),
             "s",
             min_s=round(min(t), 4),
@@ -112,9 +126,20 @@ def bench_sequence(rng: np.random.Generator, quick: bool) -> None:
             top_k=cfg.top_k,
             nms_radius=cfg.nms_radius,
             threads=threads,
+            precision=precision,
+            block_rows=c.rows_per_block,
             target="< 1" if n == 10_000 else "-",
         )
-    s = s[:1000, :1000].copy()
+        if n == 10_000 and threads == 1 and precision == "fixed16":
+            exact = match_sequences(big, cfg)
+            fixed = found["fixed16"]
+            same = exact.indices[:, 0] == fixed.indices[:, 0]
+            step = FixedPoint.for_range(*value_range(big), cfg.dl).step
+            err = np.abs(exact.scores[same, 0] - fixed.scores[same, 0]).max() / step
+            emit("fixed16_top1_agreement", float(same.mean()), "fraction", queries=int(n),
+                 matrix="uniform [-1, 1] noise")  # fmt: skip
+            emit("fixed16_max_score_error_steps", float(err), "steps", step=step)
+    s = big[:1000, :1000].copy()
     fast = best_time(lambda: match_sequences(s, cfg), 3)
     rows = 100 if quick else 1000
     t = time.perf_counter()
@@ -135,7 +160,7 @@ def bench_floor(rng: np.random.Generator) -> None:
     from localizers.line_sums import TILE, _program
 
     cfg = SequenceMatchConfig()
-    n, rows = 10_000, cfg.block_rows
+    n, rows = 10_000, cfg.rows_per_block
     key = tuple(tuple(int(x) for x in r) for r in cfg.offsets())
     prog = _program(key, cfg.position_in_window, rows, TILE, -1)
     per_tile = sum(op[3].size for op in prog.ops) + prog.leaf.size + prog.best.size

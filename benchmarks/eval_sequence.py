@@ -18,7 +18,9 @@ rebuild after a simulator change). Sections (``--sections``): ``single``
 paper / reference variant at L = 5, 10, 15, 25, with gate firings),
 ``adaptive`` (adaptive L against fixed L), ``shift`` (shift-tolerant NCC),
 ``descriptors`` (sequence recall of each descriptor at L = 10),
-``confidence`` (fraction of confident estimates and their precision).
+``confidence`` (fraction of confident estimates and their precision),
+``precision`` (float32 against 16-bit fixed-point line sums at each L, without
+and with the default reranking, and how often their best frames agree).
 """
 
 from __future__ import annotations
@@ -246,6 +248,25 @@ def section_confidence(seed: int, data: dict[str, Frames]) -> None:
              protocol="paper (every 20th scan, +-5 frames)")  # fmt: skip
 
 
+def section_precision(seed: int, data: dict[str, Frames]) -> None:
+    for weather, qname in QUERIES.items():
+        sim = sim_of(data[qname], data["map"])
+        for length in LENGTHS:
+            found = {}
+            for precision in ("float32", "fixed16"):
+                m = found[precision] = match_sequences(
+                    sim, SequenceMatchConfig(dl=length, precision=precision)
+                )
+                idx, _ = rerank_matches(m.indices, m.scores, RerankConfig(), speeds=m.speeds,
+                                        distinctness=m.distinctness)  # fmt: skip
+                for rerank, cands in (("none", m.indices), ("default", idx)):
+                    report("precision", precision, weather, seed, cands, data[qname],
+                           data["map"], L=length, rerank=rerank)  # fmt: skip
+            same = found["float32"].indices[:, 0] == found["fixed16"].indices[:, 0]
+            emit("precision_top1_agreement", same.mean(), "fraction", weather=weather,
+                 seed=seed, L=length)  # fmt: skip
+
+
 SECTIONS = {
     "confidence": section_confidence,
     "single": section_single,
@@ -253,6 +274,7 @@ SECTIONS = {
     "adaptive": section_adaptive,
     "shift": section_shift,
     "descriptors": section_descriptors,
+    "precision": section_precision,
 }
 
 

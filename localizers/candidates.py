@@ -6,6 +6,9 @@ module turns such rows into the top-K candidates (through block maxima, so a
 10,000-frame row costs one pass and two small partitions) and into the
 distinctness of the best line (SeqSLAM's best over second best outside an
 exclusion window, made offset-invariant).
+
+``best`` is float (``-inf`` where no line ends) or, from the 16-bit
+fixed-point matcher, ``uint16`` (``0`` where none ends): :func:`no_line`.
 """
 
 from __future__ import annotations
@@ -15,6 +18,11 @@ from numpy.typing import NDArray
 
 #: Map frames per block in the block-maximum pass that top-K and distinctness share.
 BLOCK = 8
+
+
+def no_line(best: NDArray) -> float:
+    """The value that marks "no line ends here" in ``best``: ``-inf``, or 0 for unsigned sums."""
+    return -np.inf if best.dtype.kind == "f" else 0.0
 
 
 def block_max(best: NDArray[np.float32], block: int = BLOCK) -> NDArray[np.float32]:
@@ -45,34 +53,48 @@ def distinctness(
     ``blocks``: :func:`block_max` of ``best``, if already computed.
     """
     n, n_map = best.shape
+    none = no_line(best)
     blocks = block_max(best) if blocks is None else blocks
+    finite = blocks > none
+    ref = np.add.reduce(blocks, axis=1, dtype=np.float64, where=finite) / np.maximum(
+        np.count_nonzero(finite, axis=1), 1
+    )
+    if n == 1:  # the streaming matcher's case: plain slices beat the batch's gathers
+        row = best[0]
+        j1 = int(np.argmax(row))
+        lo, hi = max(j1 - exclusion, 0), j1 + exclusion + 1
+        b2 = max(row[:lo].max(initial=none), row[hi:].max(initial=none))
+        return _ratio(np.float64(row[j1])[None], np.float64(b2)[None], ref, none)
     flat = np.arange(n)
     first = np.argmax(blocks, axis=1) * BLOCK  # the best frame is in the best block
     inner = np.minimum(first[:, None] + np.arange(BLOCK), n_map - 1)
     j1 = inner[flat, np.argmax(best[flat[:, None], inner], axis=1)]
     b1 = best[flat, j1].astype(np.float64)
-    finite = np.isfinite(blocks)
-    ref = np.add.reduce(blocks, axis=1, dtype=np.float64, where=finite) / np.maximum(
-        np.count_nonzero(finite, axis=1), 1
-    )
     lo, hi = j1 - exclusion, j1 + exclusion  # excluded frames
     blo, bhi = np.maximum(lo, 0) // BLOCK, np.minimum(hi, n_map - 1) // BLOCK  # blocks touched
     # the best block outside the touched ones: mask those (at most `touched` per row)
     touched = (2 * exclusion + BLOCK - 1) // BLOCK + 1
     steps = np.arange(touched)[None, :]
     masked = blocks.copy()
-    masked[flat[:, None], np.minimum(blo[:, None] + steps, bhi[:, None])] = -np.inf
+    masked[flat[:, None], np.minimum(blo[:, None] + steps, bhi[:, None])] = none
     b2 = masked.max(axis=1)
     # frames of the touched blocks that lie outside the window
     span = np.arange((2 * exclusion // BLOCK + 2) * BLOCK)[None, :]
     cols = blo[:, None] * BLOCK + span
     edge = (cols < n_map) & ((cols < lo[:, None]) | (cols > hi[:, None]))
     vals = best[flat[:, None], np.minimum(cols, n_map - 1)]
-    b2 = np.maximum(b2, np.where(edge, vals, -np.inf).max(axis=1)).astype(np.float64)
+    b2 = np.maximum(b2, np.where(edge, vals, none).max(axis=1)).astype(np.float64)
+    return _ratio(b1, b2, ref, none)
+
+
+def _ratio(
+    b1: NDArray[np.float64], b2: NDArray[np.float64], ref: NDArray[np.float64], none: float
+) -> NDArray[np.float32]:
+    """``(b1 - b2) / (b1 - ref)`` clipped to ``[0, 1]``: 0 without a gap, 1 without a rival."""
     gap = b1 - ref
     ok = gap > 1e-6 * np.maximum(np.abs(b1), 1)
     with np.errstate(invalid="ignore"):
-        out = np.where(np.isfinite(b2), (b1 - b2) / np.where(ok, gap, 1.0), 1.0)
+        out = np.where(b2 > none, (b1 - b2) / np.where(ok, gap, 1.0), 1.0)
     return np.clip(np.where(ok, out, 0.0), 0.0, 1.0).astype(np.float32)
 
 
@@ -92,12 +114,12 @@ def _top_k_columns(
     blocks = block_max(best) if blocks is None else blocks
     nb = blocks.shape[1]
     if k * 4 >= nb:  # short map: the block pass does not pay
-        return np.argpartition(-best, k - 1, axis=1)[:, :k]
-    top_blocks = np.argpartition(-blocks, k - 1, axis=1)[:, :k]
+        return np.argpartition(-best.astype(np.float32, copy=False), k - 1, axis=1)[:, :k]
+    top_blocks = np.argpartition(-blocks.astype(np.float32, copy=False), k - 1, axis=1)[:, :k]
     cols = (top_blocks[:, :, None] * BLOCK + np.arange(BLOCK)).reshape(n, -1)
     cols.sort(axis=1)  # ascending frame order: ties go to the lower frame, as in a full pass
     vals = np.where(cols < n_map, best[np.arange(n)[:, None], np.minimum(cols, n_map - 1)],
-                    -np.inf)  # fmt: skip
+                    -np.inf).astype(np.float32, copy=False)  # fmt: skip
     pick = np.argpartition(-vals, k - 1, axis=1)[:, :k]
     return cols[np.arange(n)[:, None], pick]
 
@@ -123,21 +145,22 @@ def top_k(
         part = _top_k_columns(best, k, blocks)
         rows = np.arange(n)[:, None]
         vals = best[rows, part]
-        order = np.lexsort((part, -vals), axis=1)
+        order = np.lexsort((part, -vals.astype(np.float32)), axis=1)
         return part[rows, order].astype(np.int64), vals[rows, order]
     idx = np.empty((n, k), np.int64)
-    vals = np.empty((n, k), np.float32)
+    vals = np.empty((n, k), best.dtype)
+    none = no_line(best)
     rows, flat = np.arange(n)[:, None], np.arange(n)
     window = np.arange(-nms_radius, nms_radius + 1)[None, :]
     unchosen = best.copy()  # only the chosen columns removed: the fallback when NMS runs dry
     for j in range(k):
         pick = np.argmax(best, axis=1)
         val = best[flat, pick]
-        dry = val == -np.inf
+        dry = val == none
         if dry.any():
             pick = np.where(dry, np.argmax(unchosen, axis=1), pick)
             val = unchosen[flat, pick]
         idx[:, j], vals[:, j] = pick, val
-        unchosen[flat, pick] = -np.inf
-        best[rows, np.clip(pick[:, None] + window, 0, n_map - 1)] = -np.inf
+        unchosen[flat, pick] = none
+        best[rows, np.clip(pick[:, None] + window, 0, n_map - 1)] = none
     return idx, vals

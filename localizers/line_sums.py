@@ -44,8 +44,11 @@ def split_point(n: int) -> int:
     return (n + 1) // 2
 
 
-def tree_sum(values: NDArray[np.float32]) -> NDArray[np.float32]:
-    """Float32 sum over the last axis in the split order of :func:`split_point`."""
+def tree_sum(values: NDArray) -> NDArray[np.float32]:
+    """Float32 sum over the last axis in the split order of :func:`split_point`.
+
+    Integer ``values`` (uint16 fixed point) sum exactly while below 2**24.
+    """
     n = values.shape[-1]
     if n == 1:
         return values[..., 0]
@@ -135,9 +138,9 @@ def line_plan(offsets: NDArray[np.int64]) -> LinePlan:
     return _plan_of(tuple(tuple(int(x) - int(r[0]) for x in r) for r in rows))
 
 
-#: Line starts per tile in :func:`block_best`: a tile's buffers for a block
-#: of query rows then stay in a core's L2 cache (2 MB here).
-TILE = 256
+#: Line ends per tile in :func:`block_best`: a tile's buffers for a block
+#: of query rows then stay in a core's L2 cache.
+TILE = 512
 
 _Op = tuple  # (ufunc, first, second, out): one prepared array operation
 
@@ -145,101 +148,145 @@ _Op = tuple  # (ufunc, first, second, out): one prepared array operation
 class _Program:
     """Buffers of one map tile in :func:`block_best`, and every operation on them.
 
-    A tile holds the similarity of ``tile`` line starts and the ``reach``
-    frames after them. Every buffer keeps its rows ``stride`` values apart
-    with ``-inf`` padding, so an operation over whole rows is one contiguous
-    1-D range: numpy's fast loop (a 2-D strided view runs about 2.5x slower
-    here). A line that runs off the tile's data reaches the padding and sums
-    to ``-inf``; a value a range reads past a row's end lands only in such a
-    line. The operations always touch the same memory, so they are built once
-    as views and replayed per tile and block.
+    A tile gives the best lines that end at ``tile`` map frames ``c0 ..
+    c0 + tile - 1``. Every buffer keeps its rows ``stride = tile + 4 reach``
+    values apart (``reach``: the longest line's span, + 1), so an operation
+    over whole rows is one contiguous 1-D range: numpy's fast loop (a 2-D
+    strided view runs about 2.5x slower here). The operations always touch
+    the same memory, so they are built once as views and replayed per tile and
+    block. A row of the leaf (the similarity) holds
+
+    ``[padding: reach | frames c0 - reach ..: tile + 2 reach | padding: reach]``
+
+    so every line that ends in the tile's frames lies in the data, a line
+    that reads padding ends outside them (its value is never used), and a
+    range that runs past a row's end reads only the next row's leading
+    padding, and writes only where nothing is used. The padding is ``-inf``
+    in float32. In uint16 (:mod:`localizers.fixed_point`, no ``-inf``) it is 0,
+    and at the map's two ends, where a line that runs off the map could end in
+    the tile's frames, each line's sums are cleared (set to 0, "no line") at
+    the starts before frame 0 (``first``) or from the first start whose line
+    runs past ``n_map`` (``last``, columns of data in this tile; -1: none).
     """
 
     def __init__(self, plan: LinePlan, offsets: NDArray[np.int64], pos: int, n_rows: int,
-                 tile: int) -> None:  # fmt: skip
+                 tile: int, dtype: type, first: bool, last: int) -> None:  # fmt: skip
         top = {i: [v for v, j in enumerate(plan.lines) if j == i] for i in set(plan.lines)}
         ends = [int(offsets[v, pos]) for v in range(len(offsets))]
-        reach = self.reach = int(offsets.max()) + 1  # farthest a line reaches, + 1
-        self.width = tile + reach  # leaf columns with data
-        stride = self.stride = tile + 3 * reach  # ends reach width + reach; then padding
+        reach = self.reach = int(offsets.max()) + 1
+        stride = self.stride = tile + 4 * reach
+        self.lead = 2 * reach  # the column of frame c0
+        self.dtype = np.dtype(dtype)
+        clear = self.dtype == np.uint16
+        self.pad = 0 if clear else -np.inf
 
-        def buffer(rows: int) -> NDArray[np.float32]:
-            return np.full(rows * stride + 2 * reach, -np.inf, np.float32)
+        def buffer(rows: int) -> NDArray:
+            return np.full(rows * stride + 2 * reach, self.pad, self.dtype)
 
         self.n_rows, self.n_leaf = n_rows, n_rows + plan.hi[0]
         self.leaf, self.best, line = buffer(self.n_leaf), buffer(n_rows), buffer(n_rows)
         arrays = {0: self.leaf}
         self.ops: list[_Op] = []
         size = n_rows * stride
+        zero = np.zeros((), self.dtype)
+        started = False  # has a line been written to best (the others take maxima)
+
+        def use_line(i: int, values: NDArray) -> None:
+            nonlocal started
+            if clear and (first or last >= 0):  # a map end: clear the lines that leave it
+                grid = values[:size].reshape(n_rows, stride)
+                if first:
+                    self.ops.append((np.minimum, grid[:, : self.lead], zero, grid[:, : self.lead]))
+                if last >= 0:
+                    lim = max(0, self.lead + last - plan.patterns[i][-1])
+                    self.ops.append((np.minimum, grid[:, lim:], zero, grid[:, lim:]))
+            for v in top[i]:
+                target = self.best[ends[v] : ends[v] + size]
+                fn = np.maximum if started else np.add  # add 0: the first is a copy
+                self.ops.append((fn, target if started else values[:size],
+                                 values[:size] if started else zero, target))  # fmt: skip
+                started = True
+
         for i in range(1, len(plan.patterns)):
             n = (n_rows + plan.hi[i]) * stride
             a, sh = plan.split[i], plan.shift[i]
-            first = arrays[plan.left[i]][:n]
-            second = arrays[plan.right[i]][a * stride + sh : a * stride + sh + n]
+            one = arrays[plan.left[i]][:n]
+            two = arrays[plan.right[i]][a * stride + sh : a * stride + sh + n]
             if i in top:
-                self.ops.append((np.add, first, second, line[:n]))
-                for v in top[i]:
-                    target = self.best[ends[v] : ends[v] + size]
-                    self.ops.append((np.maximum, target, line[:size], target))
+                self.ops.append((np.add, one, two, line[:n]))
+                use_line(i, line)
             else:
                 arrays[i] = buffer(n_rows + plan.hi[i])
-                self.ops.append((np.add, first, second, arrays[i][:n]))
-        for v in top.get(0, []):  # single-frame lines (windows of one row)
-            target = self.best[ends[v] : ends[v] + size]
-            self.ops.append((np.maximum, target, self.leaf[:size], target))
+                self.ops.append((np.add, one, two, arrays[i][:n]))
+        if 0 in top:  # single-frame lines (windows of one row)
+            self.ops.append((np.add, self.leaf[:size], zero, line[:size]))
+            use_line(0, line)
         self.leaf_rows = self.leaf[: self.n_leaf * stride].reshape(self.n_leaf, stride)
         self.best_rows = self.best[:size].reshape(n_rows, stride)
 
 
 @functools.lru_cache(maxsize=64)
-def _program(key: tuple, pos: int, n_rows: int, tile: int, slot: int) -> _Program:
+def _program(key: tuple, pos: int, n_rows: int, tile: int, slot: int, dtype: type = np.float32,
+             first: bool = False, last: int = -1) -> _Program:  # fmt: skip
+    """The cached :class:`_Program` (``slot``: one per thread; the map ends as in it)."""
     offsets = np.array(key, dtype=np.int64)
-    return _Program(line_plan(offsets), offsets, pos, n_rows, tile)
+    return _Program(line_plan(offsets), offsets, pos, n_rows, tile, dtype, first, last)
 
 
 @functools.lru_cache(maxsize=16)
-def _result(n_rows: int, n_map: int, slot: int) -> NDArray[np.float32]:
-    return np.empty((n_rows, n_map), np.float32)
+def _result(n_rows: int, n_map: int, slot: int, dtype: type = np.float32) -> NDArray:
+    return np.empty((n_rows, n_map), dtype)
 
 
 def block_best(
-    rows: NDArray[np.float32],
+    rows: NDArray,
     start: int,
     n_rows: int,
     offsets: NDArray[np.int64],
     pos: int,
     *,
     tile: int = TILE,
-) -> NDArray[np.float32]:
+) -> NDArray:
     """Best line sum through each map frame at window row ``pos``, for a block of windows.
 
     ``best[b, e]`` is the largest sum over speeds ``v`` of line ``v`` of window
     ``rows[start + b : start + b + length]`` whose frame at row ``pos`` is
-    ``e``; ``-inf`` where no line fits. Returns ``best`` ``(n_rows, n_map)``
-    float32, a buffer that the next call from the same thread with the same
-    shapes overwrites (each thread has its own). The map is done in tiles of
-    ``tile`` line starts; a line found in two tiles has the same sum in both,
-    so the result does not depend on the tiling.
+    ``e``. ``rows`` is float32 (then ``best`` is float32, ``-inf`` where no line
+    fits) or uint16 from :meth:`localizers.fixed_point.FixedPoint.quantize`
+    (then ``best`` is uint16, exact integer sums, 0 where no line fits; every
+    window must lie inside ``rows``). Returns ``best`` ``(n_rows, n_map)``, a
+    buffer that the next call from the same thread with the same shapes
+    overwrites (each thread has its own). The map is done in tiles of
+    ``tile`` line ends; every line is summed in the same order in any tile, so
+    the result does not depend on the tiling.
     """
     offsets = np.asarray(offsets, dtype=np.int64)
     n_map = rows.shape[1]
+    dtype = np.uint16 if rows.dtype == np.uint16 else np.float32
     key = tuple(tuple(int(x) for x in r) for r in offsets)
     thread = threading.get_ident()
-    prog = _program(key, pos, n_rows, tile, thread)
-    best = _result(n_rows, n_map, thread)
-    best.fill(-np.inf)
-    n = min(prog.n_leaf, len(rows) - start)
-    leaf, tile_best = prog.leaf_rows, prog.best_rows
-    leaf[n:] = -np.inf  # rows past the matrix's end (never part of a full window)
+    best = _result(n_rows, n_map, thread, dtype)
+    reach = int(offsets.max()) + 1
     for c0 in range(0, n_map, tile):
-        w = min(prog.width, n_map - c0)
-        leaf[:n, :w] = rows[start : start + n, c0 : c0 + w]
-        leaf[:n, w : prog.width] = -np.inf
-        tile_best.fill(-np.inf)
-        for fn, first, second, out in prog.ops:
-            fn(first, second, out=out)
-        e = min(prog.width + prog.reach, n_map - c0)
-        np.maximum(best[:, c0 : c0 + e], tile_best[:, :e], out=best[:, c0 : c0 + e])
+        lo, hi = max(c0 - reach, 0), min(c0 + tile + reach, n_map)  # the tile's frames
+        edge = dtype == np.uint16  # float32's -inf padding needs no clearing
+        prog = _program(key, pos, n_rows, tile, thread, dtype, edge and c0 == 0,
+                        hi - c0 if edge and hi == n_map else -1)  # fmt: skip
+        n = min(prog.n_leaf, len(rows) - start)
+        if dtype == np.uint16 and n < prog.n_leaf:
+            raise ValueError(
+                f"uint16 windows must lie inside the matrix: rows {start}.."
+                f"{start + prog.n_leaf - 1} needed, the matrix has {len(rows)}"
+            )
+        leaf, col = prog.leaf_rows, prog.lead + lo - c0
+        leaf[n:] = prog.pad  # rows past the matrix's end (never part of a full window)
+        leaf[:, prog.lead - reach : col] = prog.pad
+        leaf[:n, col : col + hi - lo] = rows[start : start + n, lo:hi]
+        leaf[:, col + hi - lo : prog.lead + tile + reach] = prog.pad
+        for fn, one, two, out in prog.ops:
+            fn(one, two, out=out)
+        m = min(tile, n_map - c0)
+        best[:, c0 : c0 + m] = prog.best_rows[:, prog.lead : prog.lead + m]
     return best
 
 
@@ -254,8 +301,9 @@ def line_sums_at(
 
     Window ``b`` is ``rows[start + b : start + b + length]``; the lines go
     through ``ends[b, k]`` at row ``pos``. Summed in :func:`tree_sum` order,
-    so equal to the last bit to the sums behind :func:`block_best`; ``-inf``
-    for a line that does not fit in the map.
+    so equal to the last bit to the sums behind :func:`block_best` (uint16
+    ``rows``: the exact integer sums, as float32); ``-inf`` for a line that
+    does not fit in the map.
     """
     offsets = np.asarray(offsets, dtype=np.int64)
     n_rows, n_map = ends.shape[0], rows.shape[1]
@@ -263,7 +311,11 @@ def line_sums_at(
     ok = (first >= 0) & (first + offsets[None, None, :, -1] < n_map)
     cols = np.clip(first[..., None] + offsets[None, None], 0, n_map - 1)  # (n, K, nV, length)
     times = start + np.arange(n_rows)[:, None, None, None] + np.arange(offsets.shape[1])
-    sums = tree_sum(rows[times, cols])
+    if rows.flags.c_contiguous:  # one flat gather: faster than a 2-D fancy index
+        values = np.take(rows.reshape(-1), times * n_map + cols)
+    else:
+        values = rows[times, cols]
+    sums = tree_sum(values)  # uint16: exact in float32
     return np.where(ok, sums, np.float32(-np.inf)).astype(np.float32)
 
 

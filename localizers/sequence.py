@@ -24,6 +24,15 @@ Near the ends of the query run the window is cut to the frames that exist, so
 every frame gets an estimate. Lines must lie inside the map.
 
 Rounding is ``floor(V o + 0.5)``. Everything is in map-frame index units.
+
+Precision
+---------
+The line sums are float32 by default, summed in a fixed order
+(:func:`localizers.line_sums.tree_sum`) shared by every path, so the batch,
+streaming and reference matchers agree to the last bit. ``precision="fixed16"``
+maps the matrix onto 16-bit integers first (:mod:`localizers.fixed_point`):
+about twice as fast in the batch matcher, exact integer sums of values
+rounded to ``(max - min) / (65535 // dl - 1)`` of the matrix.
 """
 
 from __future__ import annotations
@@ -46,6 +55,7 @@ from lgpr_common import (
 )
 from lgpr_common.limits import check_count
 from localizers.candidates import BLOCK, block_max, distinctness, top_k
+from localizers.fixed_point import FixedPoint, value_range
 from localizers.line_sums import StreamingLineSums, block_best, line_sums_at, tree_sum
 
 __all__ = [
@@ -61,6 +71,10 @@ __all__ = [
     "top_k",
     "window_of",
 ]
+
+
+#: Line-sum arithmetic of the batch matcher (:attr:`SequenceMatchConfig.precision`).
+PRECISIONS = ("float32", "fixed16")
 
 
 @dataclass(frozen=True)
@@ -89,12 +103,21 @@ class SequenceMatchConfig(FromDictMixin):
         Half-width of the window around the best line's end excluded when the
         second-best trajectory is sought for :attr:`SequenceMatches.distinctness`
         [map frames], >= 0 (SeqSLAM's exclusion window).
-    block_rows : int
-        Query rows scored together in the batch matcher (a cache/speed knob).
+    block_rows : int or None
+        Query rows scored together in the batch matcher (a cache/speed knob);
+        None: 32 in float32, 64 in fixed16 (the fastest here,
+        ``benchmarks/bench_localizers.py``).
     threads : int
         Worker threads of the batch matcher, >= 1 (numpy releases the GIL in
         its array loops, so blocks of rows run in parallel; results do not
         depend on it). 1 by default: the machines are shared.
+    precision : str
+        Line sums of the batch matcher: ``"float32"`` (default; bit-identical
+        to the streaming and reference matchers) or ``"fixed16"`` (16-bit
+        fixed point, :mod:`localizers.fixed_point`: about twice as fast; each
+        similarity rounded to within half a step of ``(max - min) /
+        (65535 // dl - 1)`` of the matrix, so near-ties within ``dl`` steps may
+        swap). The streaming matcher always uses float32.
     """
 
     dl: int = 10
@@ -105,12 +128,15 @@ class SequenceMatchConfig(FromDictMixin):
     causal: bool = True
     nms_radius: int = 0
     exclusion: int = 5
-    block_rows: int = 32
+    block_rows: int | None = None
     threads: int = 1
+    precision: str = "float32"
 
     def __post_init__(self) -> None:
-        for name in ("dl", "top_k", "block_rows", "threads"):
+        for name in ("dl", "top_k", "threads"):
             check_int(name, getattr(self, name), lo=1)
+        if self.block_rows is not None:
+            check_int("block_rows", self.block_rows, lo=1)
         for name in ("nms_radius", "exclusion"):
             check_int(name, getattr(self, name), lo=0)
         check_positive("v_min", self.v_min)
@@ -125,6 +151,10 @@ class SequenceMatchConfig(FromDictMixin):
         )
         if not isinstance(self.causal, bool | np.bool_):
             raise ConfigTypeError(f"causal must be a bool (True or False), got {self.causal!r}")
+        if self.precision not in PRECISIONS:
+            raise ConfigError(f"precision must be one of {PRECISIONS}, got {self.precision!r}")
+        if self.precision == "fixed16" and 65535 // self.dl < 2:
+            raise ConfigError(f"precision='fixed16' needs dl <= 32767, got dl={self.dl}")
 
     @functools.cached_property
     def speeds(self) -> NDArray[np.float64]:
@@ -133,6 +163,13 @@ class SequenceMatchConfig(FromDictMixin):
         speeds = np.round(self.v_min + self.v_step * np.arange(n), 10)
         speeds.flags.writeable = False
         return speeds
+
+    @property
+    def rows_per_block(self) -> int:
+        """:attr:`block_rows`, or its default for the :attr:`precision`."""
+        if self.block_rows is not None:
+            return self.block_rows
+        return 64 if self.precision == "fixed16" else 32
 
     @property
     def position_in_window(self) -> int:
@@ -214,13 +251,14 @@ def _candidates(
     pos: int,
     config: SequenceMatchConfig,
     by_speed: NDArray[np.float32] | None = None,
+    fixed: FixedPoint | None = None,
 ) -> tuple[NDArray[np.int64], NDArray[np.float32], NDArray[np.float32], NDArray[np.float32]]:
     """Top-K, mean scores, speeds and distinctness from the best line sums ``(n, n_map)``.
 
     A candidate's speed is the first speed whose line attains its score: read
     from ``by_speed`` ``(nV, n_map)`` (one window's sums per speed) when given,
     else recomputed (:func:`localizers.line_sums.line_sums_at`, the same sums
-    to the last bit).
+    to the last bit). ``fixed``: the map behind uint16 ``rows`` and ``best``.
     """
     blocks = block_max(best)
     dist = distinctness(best, config.exclusion, blocks)
@@ -230,7 +268,10 @@ def _candidates(
     else:
         per_speed = by_speed[:, idx[0]].T[None]  # (1, K, nV)
     v = np.argmax(per_speed == top[:, :, None], axis=2)
-    mean = (top / np.float32(length)).astype(np.float32)
+    if fixed is None:
+        mean = (top / np.float32(length)).astype(np.float32)
+    else:
+        mean = fixed.mean_score(top, length)
     return idx, mean, config.speeds[v].astype(np.float32), dist
 
 
@@ -241,14 +282,16 @@ def _pick(
     length: int,
     pos: int,
     config: SequenceMatchConfig,
+    fixed: FixedPoint | None = None,
 ) -> tuple[NDArray[np.int64], NDArray[np.float32], NDArray[np.float32], NDArray[np.float32]]:
     """Score ``n_rows`` windows of ``length`` rows from ``rows[start]`` and pick candidates.
 
     Returns indices, mean scores and speeds ``(n_rows, K)`` and distinctness ``(n_rows,)``.
+    ``fixed``: the map behind uint16 ``rows``.
     """
     offsets = config.offsets()[:, :length]
     best = block_best(rows, start, n_rows, offsets, pos)
-    return _candidates(best, rows, start, length, pos, config)
+    return _candidates(best, rows, start, length, pos, config, fixed=fixed)
 
 
 def window_of(t: int, n_q: int, config: SequenceMatchConfig) -> tuple[int, int, int]:
@@ -291,10 +334,15 @@ def match_sequences(similarity: NDArray, config: SequenceMatchConfig) -> Sequenc
     if s.ndim != 2:
         raise ValueError(f"similarity must be (n_queries, n_map), got shape {s.shape}")
     s = s.astype(np.float32, copy=False)
-    if not np.all(np.isfinite(s)):
-        raise ValueError("similarity matrix contains NaN or Inf values")
     n_q, n_map = s.shape
     check_geometry(n_map, config)
+    lo, hi = value_range(s)
+    if not (np.isfinite(lo) and np.isfinite(hi)):
+        raise ValueError("similarity matrix contains NaN or Inf values")
+    fixed = None
+    if config.precision == "fixed16" and s.size:
+        fixed = FixedPoint.for_range(lo, hi, config.dl)
+        s = fixed.quantize(s)
     k = config.top_k
     out_idx = np.empty((n_q, k), np.int64)
     out_val = np.empty((n_q, k), np.float32)
@@ -305,15 +353,16 @@ def match_sequences(similarity: NDArray, config: SequenceMatchConfig) -> Sequenc
     first_full, last_full = p0, n_q - dl + p0  # query frames whose window is complete
     for t in [*range(0, min(first_full, n_q)), *range(max(last_full + 1, first_full), n_q)]:
         t0, length, pos = window_of(t, n_q, config)
-        picked = _pick(s, t0, 1, length, pos, config)
+        picked = _pick(s, t0, 1, length, pos, config, fixed)
         out_idx[t], out_val[t], out_v[t], dist[t] = (a[0] for a in picked)
         window[t] = length
-    starts = list(range(first_full, last_full + 1, config.block_rows))
+    rows_per_block = config.rows_per_block
+    starts = list(range(first_full, last_full + 1, rows_per_block))
 
     def run(chunk: list[int]) -> None:
         for a in chunk:
-            b = min(a + config.block_rows, last_full + 1)
-            picked = _pick(s, a - p0, b - a, dl, p0, config)
+            b = min(a + rows_per_block, last_full + 1)
+            picked = _pick(s, a - p0, b - a, dl, p0, config, fixed)
             out_idx[a:b], out_val[a:b], out_v[a:b], dist[a:b] = picked
             window[a:b] = dl
 
@@ -338,12 +387,17 @@ def match_sequences_loop(
 
     For each query frame and each start ``M`` it gathers the similarities along
     all speeds' lines and sums them (in float32, in the fast path's order,
-    :func:`localizers.line_sums.tree_sum`). Slow (tens of seconds at
+    :func:`localizers.line_sums.tree_sum`; with ``precision="fixed16"``, as
+    exact integer sums of the quantised values). Slow (tens of seconds at
     1,000 x 1,000): for tests and the speed benchmark only. ``progress`` shows a tqdm bar.
     """
     s = np.asarray(similarity, dtype=np.float32)
     n_q, n_map = s.shape
     check_geometry(n_map, config)
+    fixed = None
+    if config.precision == "fixed16":
+        fixed = FixedPoint.for_range(*value_range(s), config.dl)
+        s = fixed.quantize(s)
     offsets, speeds = config.offsets(), config.speeds
     k = config.top_k
     out = [np.empty((n_q, k), np.int64), np.empty((n_q, k), np.float32)]
@@ -356,7 +410,7 @@ def match_sequences_loop(
         frames = tqdm(frames, desc="reference loop", unit="query")
     for t in frames:
         t0, length, pos = window_of(t, n_q, config)
-        best = np.full((1, n_map), -np.inf, np.float32)
+        best = np.full((1, n_map), -np.inf if fixed is None else 0, s.dtype)
         sidx = np.full((1, n_map), -1, np.int16)
         times = t0 + np.arange(length)
         for start in range(n_map):
@@ -364,7 +418,8 @@ def match_sequences_loop(
             ok = lines[:, -1] < n_map
             if not ok.any():
                 continue
-            sums = tree_sum(s[times, lines[ok]])
+            values = s[times, lines[ok]]
+            sums = tree_sum(values) if fixed is None else values.sum(axis=-1, dtype=np.int64)
             for v, score in zip(np.nonzero(ok)[0], sums, strict=True):
                 end = lines[v, pos]
                 if score > best[0, end]:
@@ -372,7 +427,7 @@ def match_sequences_loop(
         dist[t] = distinctness(best, config.exclusion)[0]
         idx, val = top_k(best, k, config.nms_radius)
         vv = speeds[np.take_along_axis(sidx, idx, axis=1)]
-        val = val / np.float32(length)
+        val = val / np.float32(length) if fixed is None else fixed.mean_score(val, length)
         out[0][t], out[1][t], out_v[t], window[t] = idx[0], val[0], vv[0], length
     return SequenceMatches(out[0], out[1], out_v, window, dist)
 
