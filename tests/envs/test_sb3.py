@@ -15,7 +15,8 @@ SMALL = {
 }
 
 
-def test_sb3_check_env_and_short_ppo_run():
+def test_sb3_check_env_and_short_ppo_run(tmp_path, monkeypatch):
+    monkeypatch.setenv("SB3_LOGDIR", str(tmp_path))  # its logger's folder, not /tmp
     from stable_baselines3 import PPO
     from stable_baselines3.common.env_checker import check_env
 
