@@ -144,6 +144,25 @@ TILE = 512
 
 _Op = tuple  # (ufunc, first, second, out): one prepared array operation
 
+#: Bytes to which every buffer's start (and every add's output) is aligned:
+#: numpy's AVX-512 loops store about twice as fast to a 64-byte-aligned output.
+ALIGN = 64
+
+
+def _aligned(length: int, value: float, dtype: np.dtype) -> NDArray:
+    """``np.full(length, value, dtype)`` starting on an :data:`ALIGN`-byte boundary."""
+    item = dtype.itemsize
+    raw = np.full(length + ALIGN // item, value, dtype)
+    k = (-raw.ctypes.data % ALIGN) // item
+    return raw[k : k + length]
+
+
+def _aligned_rows(rows: int, width: int) -> NDArray[np.float32]:
+    """Zeros ``(rows, width)`` float32 whose every row starts on an :data:`ALIGN`-byte boundary."""
+    per = ALIGN // 4
+    padded = -(-width // per) * per
+    return _aligned(rows * padded, 0.0, np.dtype(np.float32)).reshape(rows, padded)[:, :width]
+
 
 class _Program:
     """Buffers of one map tile in :func:`block_best`, and every operation on them.
@@ -181,31 +200,39 @@ class _Program:
         self.pad = 0 if clear else -np.inf
 
         def buffer(rows: int) -> NDArray:
-            return np.full(rows * stride + 2 * reach, self.pad, self.dtype)
+            return _aligned(rows * stride + 2 * reach, self.pad, self.dtype)
 
         self.n_rows, self.n_leaf = n_rows, n_rows + plan.hi[0]
-        self.leaf, self.best, line = buffer(self.n_leaf), buffer(n_rows), buffer(n_rows)
+        self.leaf, self.best = buffer(self.n_leaf), buffer(n_rows)
+        per_line = ALIGN // self.dtype.itemsize
+        lines = _aligned(n_rows * stride + 2 * reach + per_line, self.pad, self.dtype)
         arrays = {0: self.leaf}
         self.ops: list[_Op] = []
         size = n_rows * stride
         zero = np.zeros((), self.dtype)
         started = False  # has a line been written to best (the others take maxima)
 
-        def use_line(i: int, values: NDArray) -> None:
+        def add_line(i: int, one: NDArray, two: NDArray, n: int) -> None:
+            """Sum line pattern ``i`` by its end frames (an aligned output), then keep its best."""
             nonlocal started
+            e = ends[top[i][0]]  # every speed of one pattern has the same offsets
+            by_end = lines[(-e) % per_line :]  # by_end[e] is aligned; by_end[x] ends at x
+            self.ops.append((np.add, one, two, by_end[e : e + n]))
             if clear and (first or last >= 0):  # a map end: clear the lines that leave it
-                grid = values[:size].reshape(n_rows, stride)
+                grid = by_end[e : e + size].reshape(n_rows, stride)
                 if first:
                     self.ops.append((np.minimum, grid[:, : self.lead], zero, grid[:, : self.lead]))
                 if last >= 0:
                     lim = max(0, self.lead + last - plan.patterns[i][-1])
                     self.ops.append((np.minimum, grid[:, lim:], zero, grid[:, lim:]))
-            for v in top[i]:
-                target = self.best[ends[v] : ends[v] + size]
-                fn = np.maximum if started else np.add  # add 0: the first is a copy
-                self.ops.append((fn, target if started else values[:size],
-                                 values[:size] if started else zero, target))  # fmt: skip
-                started = True
+            # by_end[:e] holds an earlier line's values: they land at ends before the
+            # tile's first frame (columns < lead), which are never read out
+            target = self.best[:size]
+            if started:
+                self.ops.append((np.maximum, target, by_end[:size], target))
+            else:  # add 0: the first is a copy
+                self.ops.append((np.add, by_end[:size], zero, target))
+            started = True
 
         for i in range(1, len(plan.patterns)):
             n = (n_rows + plan.hi[i]) * stride
@@ -213,14 +240,12 @@ class _Program:
             one = arrays[plan.left[i]][:n]
             two = arrays[plan.right[i]][a * stride + sh : a * stride + sh + n]
             if i in top:
-                self.ops.append((np.add, one, two, line[:n]))
-                use_line(i, line)
+                add_line(i, one, two, n)
             else:
                 arrays[i] = buffer(n_rows + plan.hi[i])
                 self.ops.append((np.add, one, two, arrays[i][:n]))
         if 0 in top:  # single-frame lines (windows of one row)
-            self.ops.append((np.add, self.leaf[:size], zero, line[:size]))
-            use_line(0, line)
+            add_line(0, self.leaf[:size], zero, size)
         self.leaf_rows = self.leaf[: self.n_leaf * stride].reshape(self.n_leaf, stride)
         self.best_rows = self.best[:size].reshape(n_rows, stride)
 
@@ -342,10 +367,8 @@ class StreamingLineSums:
         self._depth = depth
         self._period = math.lcm(*depth)
         self._phase_ops: dict[int, list] = {}
-        self._rings = [
-            np.zeros((depth[i], max(plan.width(i, n_map), 0)), np.float32)
-            for i in range(len(plan.patterns))
-        ]
+        self._rings = [_aligned_rows(depth[i], max(plan.width(i, n_map), 0))
+                       for i in range(len(plan.patterns))]  # fmt: skip
         lines = plan.lines
         self._top = {i: [v for v, j in enumerate(lines) if j == i] for i in set(lines)}
         self._ends = [int(e) for e in self.offsets[:, pos]]
