@@ -38,7 +38,10 @@ def block_max(best: NDArray[np.float32], block: int = BLOCK) -> NDArray[np.float
 
 
 def distinctness(
-    best: NDArray[np.float32], exclusion: int, blocks: NDArray[np.float32] | None = None
+    best: NDArray[np.float32],
+    exclusion: int,
+    blocks: NDArray[np.float32] | None = None,
+    top: tuple[NDArray[np.int64], NDArray] | None = None,
 ) -> NDArray[np.float32]:
     """How far the best line stands out, per row of ``best`` ``(n, n_map)``, in ``[0, 1]``.
 
@@ -50,7 +53,12 @@ def distinctness(
     0.99 everywhere). 0 where ``b1 <= ref`` (every frame alike: a dead or
     saturated radar); 1 where no line ends outside the window.
 
-    ``blocks``: :func:`block_max` of ``best``, if already computed.
+    ``blocks``: :func:`block_max` of ``best``, if already computed. ``top``:
+    the plain :func:`top_k` ``(indices, values)`` of ``best`` with ``k > 2
+    exclusion + 1``, if computed: then ``b1`` and ``b2`` are read from it (at
+    most ``2 exclusion + 1`` of the top ``k`` lie in the window, so the best
+    frame outside it is among them): the same values without a pass over
+    ``best``.
     """
     n, n_map = best.shape
     none = no_line(best)
@@ -59,12 +67,16 @@ def distinctness(
     ref = np.add.reduce(blocks, axis=1, dtype=np.float64, where=finite) / np.maximum(
         np.count_nonzero(finite, axis=1), 1
     )
-    if n == 1:  # the streaming matcher's case: plain slices beat the batch's gathers
-        row = best[0]
-        j1 = int(np.argmax(row))
-        lo, hi = max(j1 - exclusion, 0), j1 + exclusion + 1
-        b2 = max(row[:lo].max(initial=none), row[hi:].max(initial=none))
-        return _ratio(np.float64(row[j1])[None], np.float64(b2)[None], ref, none)
+    if top is not None:
+        idx, vals = top
+        if idx.shape[1] <= 2 * exclusion + 1:
+            raise ValueError(
+                f"top needs more than 2 exclusion + 1 = {2 * exclusion + 1} candidates, "
+                f"got {idx.shape[1]}"
+            )
+        outside = np.abs(idx - idx[:, :1]) > exclusion
+        b2 = np.where(outside, vals, none).max(axis=1)
+        return _ratio(vals[:, 0].astype(np.float64), b2.astype(np.float64), ref, none)
     flat = np.arange(n)
     first = np.argmax(blocks, axis=1) * BLOCK  # the best frame is in the best block
     inner = np.minimum(first[:, None] + np.arange(BLOCK), n_map - 1)
