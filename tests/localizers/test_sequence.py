@@ -202,3 +202,25 @@ def test_threads_give_the_same_matches(speed_changed_query: tuple) -> None:
     two = match_sequences(s, SequenceMatchConfig(top_k=5, block_rows=3, threads=2))
     for name in ("indices", "scores", "speeds", "window", "distinctness"):
         np.testing.assert_array_equal(getattr(one, name), getattr(two, name))
+
+
+@pytest.mark.parametrize("dtype", [np.float32, np.uint16])
+def test_distinctness_from_the_top_k_equals_a_full_pass(dtype: type, rng) -> None:
+    """b1 and b2 read from the plain top-K give the same values, ties and no-line frames too."""
+    from localizers.candidates import block_max, no_line
+
+    for _ in range(100):
+        n_map = int(rng.integers(30, 400))
+        best = rng.integers(1, 40, size=(4, n_map)).astype(dtype)  # coarse: many ties
+        best[:, : int(rng.integers(0, 5))] = no_line(best)
+        exclusion = int(rng.integers(0, 7))
+        k = min(int(rng.integers(2 * exclusion + 2, 2 * exclusion + 8)), n_map)
+        if k <= 2 * exclusion + 1:
+            continue
+        blocks = block_max(best)
+        top = top_k(best.copy(), k, 0, blocks)
+        np.testing.assert_array_equal(
+            distinctness(best, exclusion, blocks, top), distinctness(best, exclusion, blocks)
+        )
+    with pytest.raises(ValueError, match=r"more than 2 exclusion \+ 1 = 11 candidates, got 5"):
+        distinctness(best, 5, None, top_k(best.copy(), 5))
