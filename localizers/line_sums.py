@@ -372,10 +372,27 @@ class StreamingLineSums:
         lines = plan.lines
         self._top = {i: [v for v, j in enumerate(lines) if j == i] for i in set(lines)}
         self._ends = [int(e) for e in self.offsets[:, pos]]
-        # per speed, its line sums by the frame at row pos; -inf where none fits
-        self.by_speed = np.full((len(self.offsets), n_map), -np.inf, np.float32)
-        self.best = np.full(n_map, -np.inf, np.float32)
+        # per speed, its line sums by the frame at row pos (-inf where none fits), in
+        # rows of a store shifted so that each line's first end, where its adds
+        # write, is aligned
+        per = ALIGN // 4
+        self._shift = np.array([(-e) % per for e in self._ends], np.int64)
+        width = -(-(n_map + per) // per) * per
+        self._store = _aligned(len(self._ends) * width, -np.inf, np.dtype(np.float32))
+        self._store = self._store.reshape(len(self._ends), width)
+        self._speed_rows = [self._store[v, k : k + n_map] for v, k in enumerate(self._shift)]
+        self.best = _aligned(n_map, -np.inf, np.dtype(np.float32))
         self.count = self.first = 0
+
+    @property
+    def by_speed(self) -> NDArray[np.float32]:
+        """Each speed's line sums by the frame at row ``pos``, ``(nV, n_map)`` (a copy)."""
+        return np.array(self._speed_rows)
+
+    def speeds_at(self, frames: NDArray[np.int64]) -> NDArray[np.float32]:
+        """Each speed's line sum through ``frames`` ``(K,)``, ``(K, nV)``."""
+        cols = self._shift[None, :] + np.asarray(frames)[:, None]
+        return self._store[np.arange(len(self._shift))[None, :], cols]
 
     def reset(self, count: int = 0) -> None:
         """Forget all rows; the next push is row ``count``."""
@@ -399,8 +416,7 @@ class StreamingLineSums:
             if i in self._top:
                 for v in self._top[i]:
                     e = self._ends[v]
-                    line, best = self.by_speed[v, e : e + width], self.best[e : e + width]
-                    ops += [(np.add, one, two, line), (np.maximum, best, line, best)]
+                    ops.append((np.add, one, two, self._speed_rows[v][e : e + width]))
             else:
                 ops.append((np.add, one, two, rings[i][s % depth[i]]))
         return ops
@@ -410,8 +426,8 @@ class StreamingLineSums:
 
         :attr:`best` ``(n_map,)`` is then the best line sum through each map
         frame at window row ``pos`` (``-inf`` where no line fits), like one
-        row of :func:`block_best`, and :attr:`by_speed` ``(nV, n_map)`` each
-        speed's own.
+        row of :func:`block_best`, and :meth:`speeds_at` (or :attr:`by_speed`)
+        each speed's own.
 
         Ring slots repeat with the period ``lcm(depths)``, so a full window's
         operations are built once per phase and replayed: the Python cost per
@@ -420,8 +436,6 @@ class StreamingLineSums:
         t = self.count
         self._rings[0][t % self._depth[0]] = row
         full = t + 1 - self.first >= self.length
-        if full:
-            self.best.fill(-np.inf)
         if full and self._period <= 64:
             ops = self._phase_ops.get(t % self._period)
             if ops is None:
@@ -431,9 +445,12 @@ class StreamingLineSums:
         for fn, one, two, out in ops:
             fn(one, two, out=out)
         if full:
+            rows = self._speed_rows
             for v in self._top.get(0, []):  # single-frame lines (dl = 1)
                 e = self._ends[v]
-                self.by_speed[v, e:] = row[: self.n_map - e]
-                np.maximum(self.best[e:], row[: self.n_map - e], out=self.best[e:])
+                rows[v][e:] = row[: self.n_map - e]
+            np.copyto(self.best, rows[0])  # whole aligned rows: no fill, no offsets
+            for line in rows[1:]:
+                np.maximum(self.best, line, out=self.best)
         self.count = t + 1
         return full

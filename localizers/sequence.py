@@ -250,23 +250,27 @@ def _candidates(
     length: int,
     pos: int,
     config: SequenceMatchConfig,
-    by_speed: NDArray[np.float32] | None = None,
+    sums: StreamingLineSums | None = None,
     fixed: FixedPoint | None = None,
 ) -> tuple[NDArray[np.int64], NDArray[np.float32], NDArray[np.float32], NDArray[np.float32]]:
     """Top-K, mean scores, speeds and distinctness from the best line sums ``(n, n_map)``.
 
     A candidate's speed is the first speed whose line attains its score: read
-    from ``by_speed`` ``(nV, n_map)`` (one window's sums per speed) when given,
+    from the streaming ``sums`` (one window's sums per speed) when given,
     else recomputed (:func:`localizers.line_sums.line_sums_at`, the same sums
     to the last bit). ``fixed``: the map behind uint16 ``rows`` and ``best``.
     """
     blocks = block_max(best)
-    dist = distinctness(best, config.exclusion, blocks)
+    plain = config.nms_radius == 0 and config.top_k > 2 * config.exclusion + 1
+    if not plain:  # then from a pass over best (before top_k's NMS modifies it)
+        dist = distinctness(best, config.exclusion, blocks)
     idx, top = top_k(best, config.top_k, config.nms_radius, blocks)
-    if by_speed is None:
+    if plain:
+        dist = distinctness(best, config.exclusion, blocks, (idx, top))
+    if sums is None:
         per_speed = line_sums_at(rows, start, config.offsets()[:, :length], pos, idx)
     else:
-        per_speed = by_speed[:, idx[0]].T[None]  # (1, K, nV)
+        per_speed = sums.speeds_at(idx[0])[None]  # (1, K, nV)
     v = np.argmax(per_speed == top[:, :, None], axis=2)
     if fixed is None:
         mean = (top / np.float32(length)).astype(np.float32)
@@ -501,8 +505,9 @@ class StreamingSequenceMatcher:
             raise ValueError(f"similarity row must have shape ({self.n_map},), got {row.shape}")
         dl = self.config.dl
         slot = self._count % dl
-        self._buf[slot] = row
-        self._buf[slot + dl] = row
+        if self._count < dl - 1:  # only the short windows after a reset read the rows
+            self._buf[slot] = row
+            self._buf[slot + dl] = row
         self._count += 1
         length = min(self._count, dl)
         start = slot + dl - length + 1  # oldest of the last `length` rows, in time order
@@ -511,7 +516,7 @@ class StreamingSequenceMatcher:
             if self.config.nms_radius:
                 best = best.copy()
             picked = _candidates(best, self._buf, start, dl, dl - 1, self.config,
-                                 self._sums.by_speed)  # fmt: skip
+                                 self._sums)  # fmt: skip
         else:
             picked = _pick(self._buf, start, 1, length, length - 1, self.config)
         idx, val, v, dist = picked
