@@ -157,7 +157,7 @@ def bench_sequence(rng: np.random.Generator, quick: bool) -> None:
 
 def bench_floor(rng: np.random.Generator) -> None:
     """What the batch matcher's element operations cost at numpy's add speed here."""
-    from localizers.line_sums import TILE, _program
+    from localizers.line_sums import TILE, _aligned, _program
 
     cfg = SequenceMatchConfig()
     n, rows = 10_000, cfg.rows_per_block
@@ -165,8 +165,8 @@ def bench_floor(rng: np.random.Generator) -> None:
     prog = _program(key, cfg.position_in_window, rows, TILE, -1)
     per_tile = sum(op[3].size for op in prog.ops) + prog.leaf.size + prog.best.size
     per_row = per_tile * (n / TILE) / rows  # element operations per query row
-    a = prog.leaf[: prog.leaf_rows.size].copy()  # one tile's leaf: an L2-sized array
-    b, c = a.copy(), np.empty_like(a)
+    size = prog.leaf_rows.size  # one tile's leaf: an L2-sized array, aligned like the program's
+    a, b, c = (_aligned(size, 1.0, np.dtype(np.float32)) for _ in range(3))
     t = np.median(times_of(lambda: [np.add(a, b, out=c) for _ in range(500)], 5)) / 500
     rate = a.size / t
     emit("numpy_add_gelem_per_s", rate / 1e9, "Gelem/s", elements=int(a.size))
