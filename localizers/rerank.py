@@ -67,6 +67,7 @@ from lgpr_common import FromDictMixin
 
 NORMALISATIONS = ("contrast", "none")
 PREDICTORS = ("trajectory", "constant_speed")
+REORDERS = ("winner", "all")
 _MIN_WEIGHT = 1e-30  # keeps C / w finite for far candidates with negative scores
 
 
@@ -107,6 +108,16 @@ class RerankConfig(FromDictMixin):
         (trajectory predictor). At L = 10 on tuning seeds 1-2, raw winners
         with distinctness >= 0.3 were right 99-100 % of the time sunny and
         43-65 % in rain and snow (against 26-39 % over all frames).
+    reorder : str
+        ``"winner"`` (default): the reranked winner comes first and the other
+        candidates keep their raw order; ``"all"``: every candidate by its
+        reweighted score (eq. 9 applied to the whole list, the paper). The
+        motion prior speaks for one place: reordering the rest by it pushed
+        correct raw candidates out of the top 5 when the prediction was wrong.
+        On seeds 3-7 of ``benchmarks/eval_sequence.py`` (L 5-25, four weathers)
+        Recall@5 was below no reranking in 13 of 16 cells (by up to 0.041) with
+        ``"all"`` and in none with ``"winner"``. The winner, so Recall@1, is the
+        same either way.
     """
 
     sigma: float = 10.0
@@ -117,6 +128,7 @@ class RerankConfig(FromDictMixin):
     sigma_growth: float = 1.0
     max_coast: float = 10.0
     fix_distinctness: float = 0.3
+    reorder: str = "winner"
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.sigma) and self.sigma > 0):
@@ -137,6 +149,8 @@ class RerankConfig(FromDictMixin):
             )
         if not 0.0 <= self.fix_distinctness <= 1.0:
             raise ValueError(f"fix_distinctness must be in [0, 1], got {self.fix_distinctness}")
+        if self.reorder not in REORDERS:
+            raise ValueError(f"reorder must be one of {REORDERS}, got {self.reorder!r}")
 
     @classmethod
     def paper(cls, sigma: float = 20.0, history: int = 15) -> RerankConfig:
@@ -149,6 +163,7 @@ class RerankConfig(FromDictMixin):
             predictor="constant_speed",
             sigma_growth=0.0,
             max_coast=math.inf,
+            reorder="all",
         )
 
 
@@ -295,7 +310,9 @@ class MotionReranker:
 
         Returns
         -------
-        candidates, scores : reranked, best first (stable: ties keep the input order).
+        candidates, scores : reranked, best first (stable: ties keep the input order;
+            with ``reorder="winner"`` only the first is moved, and the scores that
+            follow it are in the raw candidates' order).
         """
         candidates = np.asarray(candidates, np.int64)
         scores = np.asarray(scores, np.float64)
@@ -325,6 +342,8 @@ class MotionReranker:
         if predicted is not None:
             scores = reweight(scores, motion_weights(candidates, predicted, sigma))
         order = np.argsort(-scores, kind="stable")
+        if cfg.reorder == "winner":  # the winner first, the rest in their raw order
+            order = np.concatenate([order[:1], np.delete(np.arange(len(order)), order[0])])
         diag.reordered += int(order[0] != 0)
         candidates, scores = candidates[order], scores[order]
         self._past.append(float(candidates[0]))

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -21,6 +23,7 @@ def test_table_one_defaults() -> None:
     p = RerankConfig.paper()
     assert (p.sigma, p.history, p.normalise, p.gate) == (20.0, 15, "none", np.inf)
     assert (p.predictor, p.sigma_growth, p.max_coast) == ("constant_speed", 0.0, np.inf)
+    assert (c.reorder, p.reorder) == ("winner", "all")
 
 
 @pytest.mark.parametrize(
@@ -36,6 +39,7 @@ def test_table_one_defaults() -> None:
         {"sigma_growth": -1.0},
         {"max_coast": 0},
         {"fix_distinctness": 1.5},
+        {"reorder": "best"},
     ],
 )
 def test_bad_config_rejected(bad: dict) -> None:
@@ -195,3 +199,18 @@ def test_no_prediction_keeps_order_first_frame() -> None:
 def test_bad_candidates_rejected() -> None:
     with pytest.raises(ValueError, match="equal non-empty"):
         MotionReranker().rerank(np.array([1, 2]), np.array([0.5]))
+
+
+@pytest.mark.parametrize("reorder", ["winner", "all"])
+def test_reorder_moves_the_winner_only_or_the_whole_list(reorder: str) -> None:
+    """Same winner either way; "winner" leaves the other candidates in their raw order."""
+    r = MotionReranker(dataclasses.replace(RerankConfig.paper(history=3), reorder=reorder))
+    for p in (10, 11, 12):
+        r.rerank(np.array([p]), np.array([1.0]))
+    cands = np.array([80, 60, 13, 14, 200])  # the prediction (13) favours 13, then 14
+    idx, _ = r.rerank(cands, np.array([0.9, 0.85, 0.8, 0.79, 0.5]))
+    assert idx[0] == 13
+    # "all": by w C with w = exp(-|p - 13| / 20), so 60 (w 0.10) passes 80 (w 0.03)
+    want = [13, 14, 60, 80, 200] if reorder == "all" else [13, 80, 60, 14, 200]
+    assert idx.tolist() == want
+    assert sorted(idx.tolist()) == sorted(cands.tolist())
