@@ -65,7 +65,7 @@ def distinctness(
     blocks = block_max(best) if blocks is None else blocks
     finite = blocks > none
     ref = np.add.reduce(blocks, axis=1, dtype=np.float64, where=finite) / np.maximum(
-        np.count_nonzero(finite, axis=1), 1
+        finite.sum(axis=1), 1
     )
     if top is not None:
         idx, vals = top
@@ -103,6 +103,13 @@ def _ratio(
     b1: NDArray[np.float64], b2: NDArray[np.float64], ref: NDArray[np.float64], none: float
 ) -> NDArray[np.float32]:
     """``(b1 - b2) / (b1 - ref)`` clipped to ``[0, 1]``: 0 without a gap, 1 without a rival."""
+    if len(b1) == 1:  # the streaming matcher's case: the same float64 arithmetic on scalars
+        one, two, mid = float(b1[0]), float(b2[0]), float(ref[0])
+        gap = one - mid
+        if not gap > 1e-6 * max(abs(one), 1.0):
+            return np.zeros(1, np.float32)
+        out = (one - two) / gap if two > none else 1.0
+        return np.array([min(max(out, 0.0), 1.0)], np.float32)
     gap = b1 - ref
     ok = gap > 1e-6 * np.maximum(np.abs(b1), 1)
     with np.errstate(invalid="ignore"):
@@ -127,7 +134,7 @@ def _top_k_columns(
     nb = blocks.shape[1]
     if k * 4 >= nb:  # short map: the block pass does not pay
         return np.argpartition(-best.astype(np.float32, copy=False), k - 1, axis=1)[:, :k]
-    top_blocks = np.argpartition(-blocks.astype(np.float32, copy=False), k - 1, axis=1)[:, :k]
+    top_blocks = np.argpartition(blocks, nb - k, axis=1)[:, nb - k :]  # the k best blocks
     cols = (top_blocks[:, :, None] * BLOCK + np.arange(BLOCK)).reshape(n, -1)
     cols.sort(axis=1)  # ascending frame order: ties go to the lower frame, as in a full pass
     vals = np.where(cols < n_map, best[np.arange(n)[:, None], np.minimum(cols, n_map - 1)],

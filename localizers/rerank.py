@@ -343,7 +343,9 @@ class MotionReranker:
             scores = reweight(scores, motion_weights(candidates, predicted, sigma))
         order = np.argsort(-scores, kind="stable")
         if cfg.reorder == "winner":  # the winner first, the rest in their raw order
-            order = np.concatenate([order[:1], np.delete(np.arange(len(order)), order[0])])
+            w, order = int(order[0]), np.arange(len(order))
+            if w:
+                order = np.concatenate(([w], order[:w], order[w + 1 :]))
         diag.reordered += int(order[0] != 0)
         candidates, scores = candidates[order], scores[order]
         self._past.append(float(candidates[0]))
