@@ -108,6 +108,14 @@ class RerankConfig(FromDictMixin):
         (trajectory predictor). At L = 10 on tuning seeds 1-2, raw winners
         with distinctness >= 0.3 were right 99-100 % of the time sunny and
         43-65 % in rain and snow (against 26-39 % over all frames).
+    confirm_fixes : int
+        Fixes a track needs before :attr:`MotionReranker.confirmed` (the
+        sequence localizer's ``confident``), >= 1. With 2, a chance track in
+        the neighbouring lane (where every estimate is wrong) was confident on
+        5.1 % of frames (seeds 3-7; 3.7 % on seeds 8-10); with 4, on 1.8 % and
+        0.7 %, while sunny queries stayed confident on 0.676 and 0.722 of their
+        frames (0.684 and 0.728 with 2), all of them right. 4 was chosen on
+        seeds 3-7 from {2, 3, 4} and checked on seeds 8-10.
     reorder : str
         ``"winner"`` (default): the reranked winner comes first and the other
         candidates keep their raw order; ``"all"``: every candidate by its
@@ -128,6 +136,7 @@ class RerankConfig(FromDictMixin):
     sigma_growth: float = 1.0
     max_coast: float = 10.0
     fix_distinctness: float = 0.3
+    confirm_fixes: int = 4
     reorder: str = "winner"
 
     def __post_init__(self) -> None:
@@ -149,6 +158,8 @@ class RerankConfig(FromDictMixin):
             )
         if not 0.0 <= self.fix_distinctness <= 1.0:
             raise ValueError(f"fix_distinctness must be in [0, 1], got {self.fix_distinctness}")
+        if not isinstance(self.confirm_fixes, int | np.integer) or self.confirm_fixes < 1:
+            raise ValueError(f"confirm_fixes must be an int >= 1, got {self.confirm_fixes!r}")
         if self.reorder not in REORDERS:
             raise ValueError(f"reorder must be one of {REORDERS}, got {self.reorder!r}")
 
@@ -260,9 +271,9 @@ class MotionReranker:
 
     @property
     def confirmed(self) -> bool:
-        """A track whose latest frame was a fix and that has had at least two fixes."""
+        """A track whose latest frame was a fix and that has had ``confirm_fixes`` fixes."""
         t = self._track
-        return t is not None and t.fixes >= 2 and t.since_fix == 0
+        return t is not None and t.fixes >= self.config.confirm_fixes and t.since_fix == 0
 
     @property
     def since_fix(self) -> int | None:

@@ -29,9 +29,10 @@ Confidence
   one outside the exclusion window, :func:`~localizers.sequence.distinctness`)
   is at least ``min_distinctness``;
 - with reranking, its gate did not fire on this frame and (default tracker)
-  the frame is a fix of a confirmed track: at least two fixes, the latest
+  the frame is a fix of a confirmed track: ``confirm_fixes`` fixes (4), the latest
   now (:attr:`~localizers.rerank.MotionReranker.confirmed`). A lost
-  localizer's distinct-looking winners land at random and rarely agree twice.
+  localizer's distinct-looking winners land at random and rarely agree with
+  one track four times.
 """
 
 from __future__ import annotations

@@ -40,6 +40,7 @@ def test_table_one_defaults() -> None:
         {"max_coast": 0},
         {"fix_distinctness": 1.5},
         {"reorder": "best"},
+        {"confirm_fixes": 0},
     ],
 )
 def test_bad_config_rejected(bad: dict) -> None:
