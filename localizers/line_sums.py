@@ -250,7 +250,7 @@ class _Program:
         self.best_rows = self.best[:size].reshape(n_rows, stride)
 
 
-@functools.lru_cache(maxsize=64)
+@functools.lru_cache(maxsize=256)  # window lengths x map-end tiles x block sizes x threads
 def _program(key: tuple, pos: int, n_rows: int, tile: int, slot: int, dtype: type = np.float32,
              first: bool = False, last: int = -1) -> _Program:  # fmt: skip
     """The cached :class:`_Program` (``slot``: one per thread; the map ends as in it)."""
