@@ -330,16 +330,19 @@ def line_sums_at(
     ``rows``: the exact integer sums, as float32); ``-inf`` for a line that
     does not fit in the map.
     """
-    offsets = np.asarray(offsets, dtype=np.int64)
+    offsets = np.asarray(offsets, dtype=np.intp)
+    ends = np.asarray(ends, dtype=np.intp)
     n_rows, n_map = ends.shape[0], rows.shape[1]
-    first = ends[:, :, None] - offsets[None, None, :, pos]  # (n, K, nV) line starts
-    ok = (first >= 0) & (first + offsets[None, None, :, -1] < n_map)
-    cols = np.clip(first[..., None] + offsets[None, None], 0, n_map - 1)  # (n, K, nV, length)
-    times = start + np.arange(n_rows)[:, None, None, None] + np.arange(offsets.shape[1])
-    if rows.flags.c_contiguous:  # one flat gather: faster than a 2-D fancy index
-        values = np.take(rows.reshape(-1), times * n_map + cols)
+    length = offsets.shape[1]
+    rel = offsets - offsets[:, pos : pos + 1]  # (nV, length): frames from the one at row pos
+    ok = (ends[:, :, None] + rel[:, 0] >= 0) & (ends[:, :, None] + rel[:, -1] < n_map)
+    times = start + np.arange(n_rows)[:, None] + np.arange(length)  # (n, length)
+    if rows.flags.c_contiguous:  # one flat gather (lines off the map clip, then are masked)
+        flat = rel[None, None] + times[:, None, None, :] * n_map  # (n, 1, nV, length)
+        values = np.take(rows.reshape(-1), ends[:, :, None, None] + flat, mode="clip")
     else:
-        values = rows[times, cols]
+        cols = np.clip(ends[:, :, None, None] + rel[None, None], 0, n_map - 1)
+        values = rows[times[:, None, None, :], cols]
     sums = tree_sum(values)  # uint16: exact in float32
     return np.where(ok, sums, np.float32(-np.inf)).astype(np.float32)
 
