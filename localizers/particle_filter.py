@@ -38,7 +38,8 @@ Resampling and recovery
     filter's own): with the sharp filter likelihood, ordinary frame-to-frame
     changes of the NCC move the mean weight by orders of magnitude and keep
     injection on all the time; set it equal to ``temperature`` for Thrun's
-    exact scheme.
+    exact scheme. The averages and the injection probability:
+    :mod:`localizers.pf_injection`.
 Odometry consistency (a jump-Markov prior)
     With odometry good to ~1 %, the vehicle is within ``mode_window_m +
     drift_bound_frac d`` of the dead-reckoned tracked mode, ``d`` the distance
@@ -49,7 +50,7 @@ Odometry consistency (a jump-Markov prior)
     whole drift region by ``switch_log_odds`` over one correlation length
     (:class:`localizers.pf_modes.ModeTracker`). ``confident`` also needs the
     lost detector, slow and fast, to have said "tracking" over
-    ``confirm_lengths`` correlation lengths.
+    ``confirm_lengths`` correlation lengths (:mod:`localizers.pf_confidence`).
 
 The similarity is computed only against the map frames that particles touch
 (one gather + one matmul), or against the whole map with one matmul when most
@@ -73,9 +74,11 @@ from lgpr_common import ConfigError
 from lgpr_common.limits import check_count
 from localizers.base import ODOMETRY_WIDTH, Estimate, Localizer, check_odometry, check_scan
 from localizers.descriptors import Descriptor, get_descriptor
+from localizers.pf_confidence import LostDetector, confidence
 from localizers.pf_config import ParticleFilterConfig, Prior
 from localizers.pf_estimate import ParticleEstimate
 from localizers.pf_informative import INFORMATIVE_START, INJECTED_START, informative_update
+from localizers.pf_injection import InjectionController
 from localizers.pf_inputs import check_positions, require_odometry, unusable
 from localizers.pf_likelihood import (
     SnrEstimator,
@@ -196,6 +199,8 @@ class ParticleFilterLocalizer(Localizer):
         self.tracker = ModeTracker(
             cfg.mode_window_m, cfg.switch_frames, cfg.switch_log_odds, self.correlation_length_m
         )
+        self.lost_detector = LostDetector(cfg.lost_rate, cfg.lost_fast_rate)
+        self.injection = InjectionController(cfg)
         self._reset()
 
     # ------------------------------------------------------------------ set-up
@@ -259,19 +264,14 @@ class ParticleFilterLocalizer(Localizer):
     def _clear_history(self) -> None:
         cfg = self.config
         self._log_w = np.full(cfg.n_particles, -math.log(cfg.n_particles))
-        self._log_w_slow = -math.inf
-        self._log_w_fast = -math.inf
+        self.injection.reset()
         self.matcher.clear()
         self.tracker.reset()
-        self._n_meas = 0  # measurements since the averages were reset
-        self._low_ratio_run = 0  # consecutive updates with w_fast / w_slow < injection_ratio
         self._confident = False  # the last estimate was confident
         self._tight = False  # ... one tight mode held the weight (w_fast / w_slow aside)
         self._tracked_weight = 1.0  # weight of the tracked mode at the last estimate
         self._injected = 0.0
-        self._track_llr = 0.0  # running log odds tracking vs lost (calibrated likelihood)
-        self._track_llr_fast = 0.0  # ... averaged over fewer frames (confident needs both >= 0)
-        self._tracking_m = 0.0  # distance driven since the lost detector last said "lost" [m]
+        self.lost_detector.reset()
         self._z = np.zeros(cfg.n_particles)  # standardised similarity of the last update
         self._info = np.full(cfg.n_particles, INFORMATIVE_START)  # P(scans informative)
         self._fixed = False  # a confident fix (or a start prior) anchors the odometry bound
@@ -511,11 +511,7 @@ class ParticleFilterLocalizer(Localizer):
             # estimate) against "lost" (z ~ N(0, 1)), per frame m z - m^2 / 2.
             m = self.snr_ref.value if cfg.snr_gate else self.snr.value
             z_pred = float(np.dot(np.exp(log_w_prev), self._z))
-            llr = m * z_pred - 0.5 * m * m
-            self._track_llr += cfg.lost_rate * (llr - self._track_llr)
-            self._track_llr_fast += cfg.lost_fast_rate * (llr - self._track_llr_fast)
-            lost_now = self._track_llr < 0.0 or self._track_llr_fast < 0.0
-            self._tracking_m = 0.0 if lost_now else self._tracking_m + abs(ds)
+            self.lost_detector.update(z_pred, m, ds)
             # Untempered predictive likelihood for w_slow / w_fast: the surprise of
             # this frame, whatever its weight in the posterior.
             log_norm = _logsumexp(log_w_prev + log_lik)
@@ -530,54 +526,28 @@ class ParticleFilterLocalizer(Localizer):
             # keep looking wrong against it, not redefine what "right" looks like.
             z_pred = float(np.dot(np.exp(log_w_prev), self._z))
             self.snr.update(z_pred)
-            if self._track_llr >= 0.0:
+            if not self.lost_detector.lost:
                 self.snr_ref.update(z_pred)
         # log sum_i w_prev_i p(z | x_i) is the predictive likelihood (the weights are
         # kept normalised): Thrun's w_avg when they are uniform.
         if cfg.likelihood == "temperature" and cfg.injection_temperature != cfg.temperature:
             log_norm = _logsumexp(log_w_prev + (sim - 1.0) / cfg.injection_temperature)
-        self._log_w_slow = np.logaddexp(
-            math.log1p(-cfg.alpha_slow) + self._log_w_slow, math.log(cfg.alpha_slow) + log_norm
-        )
-        self._log_w_fast = np.logaddexp(
-            math.log1p(-cfg.alpha_fast) + self._log_w_fast, math.log(cfg.alpha_fast) + log_norm
-        )
-        self._n_meas += 1
         # A persistent fall of the mean likelihood (Thrun) or a lost detector that
-        # persistently favours "lost" arms injection: after a kidnapping in weak
-        # signal the mean likelihood may fall by less than injection_ratio, while
-        # the tracked place has already stopped looking like the true place.
-        low = self.weight_ratio() < cfg.injection_ratio
-        lost = cfg.likelihood == "calibrated" and self._track_llr < 0.0
-        self._low_ratio_run = self._low_ratio_run + 1 if (low or lost) else 0
+        # persistently favours "lost" arms injection (pf_injection).
+        self.injection.observe(log_norm, lost=self._lost())
         return True
 
-    def injection_probability(self) -> float:
-        """Augmented MCL: ``min(max_injection, max(0, 1 - w_fast / w_slow))``, armed only
-        after ``injection_persist`` consecutive updates with ``w_fast / w_slow <
-        injection_ratio`` (0 otherwise).
+    def _lost(self) -> bool:
+        return self.config.likelihood == "calibrated" and self.lost_detector.lost
 
-        The running averages start at zero as in Thrun et al. and are divided
-        by ``1 - (1 - alpha)^t`` (as Adam does), so they are unbiased from the
-        first update instead of suppressing injection for ~``1 / alpha_slow``
-        updates.
-        """
-        if self._low_ratio_run < self.config.injection_persist:
-            return 0.0
-        if self._tracked_weight < self.config.injection_mode_weight:
-            return 0.0
-        if self._track_llr < 0.0 and self.config.likelihood == "calibrated":
-            return self.config.max_injection
-        return min(self.config.max_injection, 1.0 - self.weight_ratio())
+    def injection_probability(self) -> float:
+        """Augmented MCL: ``min(max_injection, max(0, 1 - w_fast / w_slow))`` once armed
+        (0 otherwise); see :mod:`localizers.pf_injection`."""
+        return self.injection.probability(self._tracked_weight, self._lost())
 
     def weight_ratio(self) -> float:
         """``min(1, w_fast / w_slow)``, bias-corrected (1 before any measurement)."""
-        cfg, t = self.config, self._n_meas
-        if t == 0:
-            return 1.0
-        log_slow = self._log_w_slow - math.log(-math.expm1(t * math.log1p(-cfg.alpha_slow)))
-        log_fast = self._log_w_fast - math.log(-math.expm1(t * math.log1p(-cfg.alpha_fast)))
-        return math.exp(min(log_fast - log_slow, 0.0))
+        return self.injection.ratio()
 
     def _resample_and_inject(self) -> None:
         cfg, n = self.config, self.config.n_particles
@@ -669,26 +639,19 @@ class ParticleFilterLocalizer(Localizer):
             lo, hi = weighted_quantiles(s, w, np.array([0.025, 0.975]))
         ratio = self.weight_ratio()
         self._tracked_weight = mode.weight
-        self._tight = bool(
-            not reinitialised
-            and rejected is None
-            and mode.std_m <= cfg.confident_std_m
-            and mode.weight >= cfg.confident_mode_weight
-        )
-        # Confident also needs the tracked mode to agree with the recent evidence:
-        # the lost detector (slow and fast) says "tracking", and has said so over
-        # confirm_lengths correlation lengths of driving (a kidnapped cloud is
-        # still tight for a few frames, and a wrong place can look right for a
-        # frame or two).
+        # Confident also needs the tracked mode to agree with the recent evidence
+        # (pf_confidence): a kidnapped cloud is still tight for a few frames.
         informative = float(np.dot(w, self._info))
-        consistent = cfg.likelihood != "calibrated" or (
-            self._track_llr >= 0.0
-            and self._track_llr_fast >= 0.0
-            and self._tracking_m >= cfg.confirm_lengths * self.correlation_length_m
-            and self.tracker.challenged == 0
-            and informative >= 0.5
+        self._tight, self._confident = confidence(
+            cfg,
+            mode,
+            usable=not reinitialised and rejected is None,
+            ratio=ratio,
+            detector=self.lost_detector,
+            confirm_m=cfg.confirm_lengths * self.correlation_length_m,
+            challenged=self.tracker.challenged,
+            informative=informative,
         )
-        self._confident = self._tight and ratio >= cfg.confident_min_ratio and consistent
         if self._confident:
             self._fixed, self._since_fix_m, self._since_inject_m = True, 0.0, 0.0
         index = self._nearest_frame(np.array([position]))[0]
@@ -716,7 +679,7 @@ class ParticleFilterLocalizer(Localizer):
                 "injected": self._injected,
                 "z_mean": z_mean,
                 "switched": float(self.tracker.switched),
-                "track_llr": self._track_llr,
+                "track_llr": self.lost_detector.slow,
                 "informative": informative,
             },
         )
