@@ -110,7 +110,7 @@ def bench_sequence(rng: np.random.Generator, quick: bool) -> None:
     big = rng.uniform(-1, 1, size=(10_000, 10_000)).astype(np.float32)
     found: dict[str, object] = {}
     for n, threads, precision in runs:
-        s = big[:n, :n]
+        s = big if n == len(big) else np.ascontiguousarray(big[:n, :n])
         c = cfg.replace(threads=threads, precision=precision)
         t = times_of(lambda s=s, c=c, p=precision: found.__setitem__(p, match_sequences(s, c)), 3)
         name = f"seq_match_{n}" + ("_fixed16" if precision == "fixed16" else "") + "_s"
@@ -135,7 +135,7 @@ def bench_sequence(rng: np.random.Generator, quick: bool) -> None:
             fixed = found["fixed16"]
             same = exact.indices[:, 0] == fixed.indices[:, 0]
             step = FixedPoint.for_range(*value_range(big), cfg.dl).step
-            err = np.abs(exact.scores[same, 0] - fixed.scores[same, 0]).max() / step
+            err = np.abs(exact.scores[same, 0] - fixed.scores[same, 0]).max(initial=0.0) / step
             emit("fixed16_top1_agreement", float(same.mean()), "fraction", queries=int(n),
                  matrix="uniform [-1, 1] noise")  # fmt: skip
             emit("fixed16_max_score_error_steps", float(err), "steps", step=step)

@@ -73,7 +73,13 @@ class FixedPoint:
         if dl < 1 or 65535 // dl < 2:
             raise ValueError(f"dl={dl} leaves fewer than 2 levels per frame in 16 bits")
         top = 65535 // dl
-        scale = np.float32((top - 1) / (hi - lo)) if hi > lo else np.float32(1.0)
+        steps = (top - 1) / (hi - lo) if hi > lo else 1.0  # float64
+        if not steps < float(np.finfo(np.float32).max):
+            raise ValueError(
+                f"similarity range [{lo}, {hi}] is too narrow for 16-bit levels "
+                f"({top - 1} steps over {hi - lo:g}); use precision='float32'"
+            )
+        scale = np.float32(steps)
         # s = lo lands at 1.5 and s = hi at top + 0.5 (to within float32 rounding
         # of values below top), so floor gives 1 .. top
         return cls(float(np.float32(lo)), float(scale), dl)
@@ -94,7 +100,7 @@ class FixedPoint:
         Values must lie in the range the map was made for. Done as
         ``s * scale + (1.5 - lo * scale)`` (two passes, not three) where that
         sum's float32 rounding stays below a quarter step, i.e. while
-        ``|lo * scale|`` is below 2**20 (it is 3277 for NCC's [-1, 1]).
+        ``|lo * scale|`` is below 2**20 (it is 3276 for NCC's [-1, 1] at dl = 10).
         """
         s = np.asarray(s, dtype=np.float32)
         flat = s.reshape(-1, s.shape[-1]) if s.ndim > 1 else s.reshape(1, -1)

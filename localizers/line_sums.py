@@ -14,8 +14,9 @@ and speed that contains it. For the Table I speeds (0.6-1.4, step 0.1) and
 ``dl = 10`` that is 26 adds per query row (9 lines of 10, 10 patterns of 5,
 4 of 3 and 3 of 2) where a prefix tree over speeds needs 60.
 
-Sums are float32 and run in the split order, so every caller that compares
-sums (the reference loop, the streaming matcher) uses :func:`tree_sum`.
+Float32 sums run in the split order, so every caller that compares sums
+(the reference loop, the streaming matcher) uses :func:`tree_sum`; uint16
+sums (:mod:`localizers.fixed_point`) are exact integers in any order.
 """
 
 from __future__ import annotations
@@ -184,12 +185,14 @@ class _Program:
     in float32. In uint16 (:mod:`localizers.fixed_point`, no ``-inf``) it is 0,
     and at the map's two ends, where a line that runs off the map could end in
     the tile's frames, each line's sums are cleared (set to 0, "no line") at
-    the starts before frame 0 (``first``) or from the first start whose line
-    runs past ``n_map`` (``last``, columns of data in this tile; -1: none).
+    the starts before frame 0 (the first ``first`` columns: ``lead - c0``
+    while ``c0 < lead``, which happens past the first tile when the tile is
+    shorter than two reaches) or from the first start whose line runs past
+    ``n_map`` (``last``, columns of data in this tile; -1: none).
     """
 
     def __init__(self, plan: LinePlan, offsets: NDArray[np.int64], pos: int, n_rows: int,
-                 tile: int, dtype: type, first: bool, last: int) -> None:  # fmt: skip
+                 tile: int, dtype: type, first: int, last: int) -> None:  # fmt: skip
         top = {i: [v for v, j in enumerate(plan.lines) if j == i] for i in set(plan.lines)}
         ends = [int(offsets[v, pos]) for v in range(len(offsets))]
         reach = self.reach = int(offsets.max()) + 1
@@ -221,7 +224,7 @@ class _Program:
             if clear and (first or last >= 0):  # a map end: clear the lines that leave it
                 grid = by_end[e : e + size].reshape(n_rows, stride)
                 if first:
-                    self.ops.append((np.minimum, grid[:, : self.lead], zero, grid[:, : self.lead]))
+                    self.ops.append((np.minimum, grid[:, :first], zero, grid[:, :first]))
                 if last >= 0:
                     lim = max(0, self.lead + last - plan.patterns[i][-1])
                     self.ops.append((np.minimum, grid[:, lim:], zero, grid[:, lim:]))
@@ -250,9 +253,9 @@ class _Program:
         self.best_rows = self.best[:size].reshape(n_rows, stride)
 
 
-@functools.lru_cache(maxsize=256)  # window lengths x map-end tiles x block sizes x threads
+@functools.lru_cache(maxsize=128)  # window lengths x map-end tiles x block sizes x threads
 def _program(key: tuple, pos: int, n_rows: int, tile: int, slot: int, dtype: type = np.float32,
-             first: bool = False, last: int = -1) -> _Program:  # fmt: skip
+             first: int = 0, last: int = -1) -> _Program:  # fmt: skip
     """The cached :class:`_Program` (``slot``: one per thread; the map ends as in it)."""
     offsets = np.array(key, dtype=np.int64)
     return _Program(line_plan(offsets), offsets, pos, n_rows, tile, dtype, first, last)
@@ -295,7 +298,8 @@ def block_best(
     for c0 in range(0, n_map, tile):
         lo, hi = max(c0 - reach, 0), min(c0 + tile + reach, n_map)  # the tile's frames
         edge = dtype == np.uint16  # float32's -inf padding needs no clearing
-        prog = _program(key, pos, n_rows, tile, thread, dtype, edge and c0 == 0,
+        prog = _program(key, pos, n_rows, tile, thread, dtype,
+                        max(0, 2 * reach - c0) if edge else 0,
                         hi - c0 if edge and hi == n_map else -1)  # fmt: skip
         n = min(prog.n_leaf, len(rows) - start)
         if dtype == np.uint16 and n < prog.n_leaf:

@@ -158,7 +158,8 @@ class RerankConfig(FromDictMixin):
             )
         if not 0.0 <= self.fix_distinctness <= 1.0:
             raise ValueError(f"fix_distinctness must be in [0, 1], got {self.fix_distinctness}")
-        if not isinstance(self.confirm_fixes, int | np.integer) or self.confirm_fixes < 1:
+        fixes = self.confirm_fixes
+        if isinstance(fixes, bool) or not isinstance(fixes, int | np.integer) or fixes < 1:
             raise ValueError(f"confirm_fixes must be an int >= 1, got {self.confirm_fixes!r}")
         if self.reorder not in REORDERS:
             raise ValueError(f"reorder must be one of {REORDERS}, got {self.reorder!r}")

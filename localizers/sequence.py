@@ -308,7 +308,7 @@ def window_of(t: int, n_q: int, config: SequenceMatchConfig) -> tuple[int, int, 
 def match_sequences(similarity: NDArray, config: SequenceMatchConfig) -> SequenceMatches:
     """Top-K sequence matches for every query frame of a similarity matrix.
 
-    Vectorised over query rows (in blocks of ``config.block_rows``) and map
+    Vectorised over query rows (in blocks of ``config.rows_per_block``) and map
     frames; the only Python loops are over blocks, speeds and window offsets.
 
     Parameters

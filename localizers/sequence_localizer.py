@@ -178,8 +178,10 @@ class SequenceRowLocalizer(Localizer):
     def localize(self, scans: NDArray, odometry: NDArray | None = None) -> list[Estimate]:
         """Batch face: estimates for every scan of a query run (resets first).
 
-        Same candidates as ``reset()`` then ``update`` scan by scan; afterwards
-        the streaming state is as if those updates had been made.
+        Same candidates as ``reset()`` then ``update`` scan by scan (with the
+        default ``precision="float32"``; ``"fixed16"`` batch sums may break
+        near-ties differently from the float32 streaming ones); afterwards the
+        streaming state is as if those updates had been made.
         """
         scans = self._check_run(scans, odometry)
         self.reset()

@@ -38,7 +38,7 @@ def test_fixed_point_block_best_is_exact_and_tile_free(n_map: int, pos: int, rng
     offsets = SequenceMatchConfig().offsets()
     q = rng.integers(1, 6553, size=(14, n_map)).astype(np.uint16)
     want = brute_best(q, 5, offsets, pos)
-    for tile in (16, 64, 512):
+    for tile in (1, 4, 16, 64, 512):  # shorter than a line's reach (14) too
         got = block_best(q, 0, 5, offsets, pos, tile=tile)
         assert got.dtype == np.uint16
         np.testing.assert_array_equal(np.where(got == 0, -np.inf, got), want)
@@ -51,6 +51,17 @@ def test_float_block_best_does_not_depend_on_the_tile(n_map: int, rng) -> None:
     want = block_best(s, 0, 5, offsets, 9, tile=512).copy()
     np.testing.assert_array_equal(block_best(s, 0, 5, offsets, 9, tile=16), want)
     np.testing.assert_allclose(want, brute_best(s, 5, offsets, 9), rtol=1e-5, atol=1e-5)
+
+
+def test_fixed16_lines_longer_than_a_tile_equal_the_loop(rng) -> None:
+    """Speeds so high that a line spans more than a 512-frame tile (reach 601)."""
+    s = rng.random((4, 1200), dtype=np.float32)
+    s[0] = -1.0
+    cfg = SequenceMatchConfig(dl=3, v_min=290.0, v_max=300.0, v_step=10.0, top_k=3, exclusion=0,
+                              precision="fixed16")  # fmt: skip
+    fast, slow = match_sequences(s, cfg), match_sequences_loop(s, cfg)
+    np.testing.assert_array_equal(fast.indices, slow.indices)
+    np.testing.assert_array_equal(fast.scores, slow.scores)
 
 
 def test_uint16_windows_past_the_matrix_refused() -> None:
@@ -103,6 +114,8 @@ def test_fixed_point_refuses_bad_ranges_and_precisions() -> None:
         FixedPoint.for_range(1.0, 0.0, 10)
     with pytest.raises(ValueError, match="nan"):
         FixedPoint.for_range(float("nan"), 1.0, 10)
+    with pytest.raises(ValueError, match=r"too narrow for 16-bit levels.*precision='float32'"):
+        FixedPoint.for_range(0.0, 1e-40, 3)
     with pytest.raises(ConfigError, match=r"precision must be one of .*'float16'"):
         SequenceMatchConfig(precision="float16")
     s = np.zeros((20, 60), np.float32)
