@@ -96,9 +96,14 @@ class ParticleFilterConfig:
         (off, the default). 0.1: a spell of rain or another lane lasts about
         ten lengths (80 m) on average. While on, an estimate is confident only
         while "informative" holds at least half the (weighted) probability.
-        Off by default: on the evaluation worlds 0.1 keeps the lane change
-        within the bound where it failed (world 11) but makes kidnap
-        recovery about 70 % longer (see the note of issue 16, pf4).
+        Off by default, a trade-off measured on the evaluation worlds (600 m,
+        2,000 particles; issue 16, pf4 and pf5). With 0.1, a lane change
+        started at the truth stayed within the bound on 40 of 40 held-out
+        runs (seeds 20-29; off: 39, world 22 at 17.9 x the bound) and on
+        world 11 (off: 13.5 x), but the median kidnap recovery went from 95
+        to 121 m, and in the small synthetic world of
+        ``tests/lgpr_eval/test_compare.py`` a 9 m kidnap was not recovered in
+        30 m (70-100 scans when off).
     motion_noise_frac : float
         Along-track noise standard deviation per metre driven [m/m].
     motion_noise_floor_m : float
