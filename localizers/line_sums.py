@@ -158,11 +158,11 @@ def _aligned(length: int, value: float, dtype: np.dtype) -> NDArray:
     return raw[k : k + length]
 
 
-def _aligned_rows(rows: int, width: int) -> NDArray[np.float32]:
-    """Zeros ``(rows, width)`` float32 whose every row starts on an :data:`ALIGN`-byte boundary."""
+def _aligned_rows(rows: int, width: int, value: float = 0.0) -> NDArray[np.float32]:
+    """``(rows, width)`` float32 of ``value``, every row on an :data:`ALIGN`-byte boundary."""
     per = ALIGN // 4
     padded = -(-width // per) * per
-    return _aligned(rows * padded, 0.0, np.dtype(np.float32)).reshape(rows, padded)[:, :width]
+    return _aligned(rows * padded, value, np.dtype(np.float32)).reshape(rows, padded)[:, :width]
 
 
 class _Program:
@@ -295,14 +295,14 @@ def block_best(
     thread = threading.get_ident()
     best = _result(n_rows, n_map, thread, dtype)
     reach = int(offsets.max()) + 1
+    fixed = dtype == np.uint16  # float32's -inf padding needs no clearing at the map's ends
     for c0 in range(0, n_map, tile):
         lo, hi = max(c0 - reach, 0), min(c0 + tile + reach, n_map)  # the tile's frames
-        edge = dtype == np.uint16  # float32's -inf padding needs no clearing
         prog = _program(key, pos, n_rows, tile, thread, dtype,
-                        max(0, 2 * reach - c0) if edge else 0,
-                        hi - c0 if edge and hi == n_map else -1)  # fmt: skip
+                        max(0, 2 * reach - c0) if fixed else 0,
+                        hi - c0 if fixed and hi == n_map else -1)  # fmt: skip
         n = min(prog.n_leaf, len(rows) - start)
-        if dtype == np.uint16 and n < prog.n_leaf:
+        if fixed and n < prog.n_leaf:
             raise ValueError(
                 f"uint16 windows must lie inside the matrix: rows {start}.."
                 f"{start + prog.n_leaf - 1} needed, the matrix has {len(rows)}"
@@ -384,9 +384,7 @@ class StreamingLineSums:
         # write, is aligned
         per = ALIGN // 4
         self._shift = np.array([(-e) % per for e in self._ends], np.int64)
-        width = -(-(n_map + per) // per) * per
-        self._store = _aligned(len(self._ends) * width, -np.inf, np.dtype(np.float32))
-        self._store = self._store.reshape(len(self._ends), width)
+        self._store = _aligned_rows(len(self._ends), n_map + per - 1, -np.inf)
         self._speed_rows = [self._store[v, k : k + n_map] for v, k in enumerate(self._shift)]
         self.best = _aligned(n_map, -np.inf, np.dtype(np.float32))
         self.count = self.first = 0
