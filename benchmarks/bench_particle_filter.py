@@ -143,7 +143,7 @@ def weather_figures(seeds: list[int]) -> None:
     sys.path.insert(0, str(Path(__file__).resolve().parent))
     import eval_particle_filter as ev
 
-    args = argparse.Namespace(length=700.0, cache="/tmp/pf_eval_cache", rebuild=False)
+    args = argparse.Namespace(length=700.0, cache="/tmp/pf_eval_cache", rebuild=False, draw=0)
     cfg = ParticleFilterConfig(n_particles=N_PARTICLES)
     for seed in seeds:
         for row in ev.evaluate_world(seed, cfg, args, protocols=("truth",)):

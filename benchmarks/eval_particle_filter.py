@@ -129,7 +129,9 @@ def evaluate_world(
     data = world_frames(seed, length_m=args.length, cache_dir=args.cache, rebuild=args.rebuild)
     m = data["map"]
     rows = []
-    rng = np.random.default_rng([seed, 16])
+    # Draw 0 is the reference stream; other draws repeat the same worlds with
+    # other particle noise (the spread of a figure between draws is its noise).
+    rng = np.random.default_rng([seed, 16] if args.draw == 0 else [seed, 16, args.draw])
     pf = ParticleFilterLocalizer(m.scans, m.s, cfg, rng=rng)
     for query in QUERIES:
         q: Frames = data[query]
@@ -195,6 +197,9 @@ def main() -> None:
     parser.add_argument("--config", default=None, help="JSON dict of ParticleFilterConfig fields")
     parser.add_argument("--cache", default="/tmp/pf_eval_cache")
     parser.add_argument("--rebuild", action="store_true", help="re-simulate cached worlds")
+    parser.add_argument(
+        "--draw", type=int, default=0, help="generator stream of the filter (0: the reference)"
+    )
     parser.add_argument("--out", default=None, help="also write all rows to this JSON file")
     parser.add_argument(
         "--protocols", nargs="+", default=["truth", "unknown", "kidnap"], help="what to run"

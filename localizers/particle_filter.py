@@ -51,6 +51,15 @@ Odometry consistency (a jump-Markov prior)
     (:class:`localizers.pf_modes.ModeTracker`). ``confident`` also needs the
     lost detector, slow and fast, to have said "tracking" over
     ``confirm_lengths`` correlation lengths (:mod:`localizers.pf_confidence`).
+Uninformative spells (a two-state model per particle)
+    In another lane than the map's, or in heavy rain, the true place can look
+    like any other for hundreds of metres. Each particle carries the
+    probability that the scans are informative (``informative_switch`` per
+    correlation length; :mod:`localizers.pf_informative`), so a place whose
+    scans look no better than a wrong place's stops losing weight, and the
+    least-wrong of many chance places no longer overtakes the truth. The
+    model acts from the first fix on: it protects a fix, and before one it
+    would only slow the search.
 
 The similarity is computed only against the map frames that particles touch
 (one gather + one matmul), or against the whole map with one matmul when most
@@ -654,6 +663,12 @@ class ParticleFilterLocalizer(Localizer):
         )
         if self._confident:
             self._fixed, self._since_fix_m, self._since_inject_m = True, 0.0, 0.0
+        if cfg.informative_switch > 0.0 and not self._fixed:
+            # The two-state model protects a fix. Before the first one there is
+            # nothing to protect, and wrong places that may call their scans
+            # "uninformative" only slow the search down: every place is judged
+            # at the full rate until then.
+            self._info[:] = INFORMATIVE_START
         index = self._nearest_frame(np.array([position]))[0]
         candidates = np.concatenate([[index], self._nearest_frame(centres[1:])]).astype(np.int64)
         z_mean = float(np.dot(w, self._z)) if rejected is None else 0.0

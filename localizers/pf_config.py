@@ -93,17 +93,18 @@ class ParticleFilterConfig:
         Probability per correlation length that the scans switch between
         informative and uninformative (the per-particle two-state model of
         :mod:`localizers.pf_informative`), in [0, 0.5]; 0: always informative
-        (off, the default). 0.1: a spell of rain or another lane lasts about
-        ten lengths (80 m) on average. While on, an estimate is confident only
-        while "informative" holds at least half the (weighted) probability.
-        Off by default, a trade-off measured on the evaluation worlds (600 m,
-        2,000 particles; issue 16, pf4 and pf5). With 0.1, a lane change
-        started at the truth stayed within the bound on 40 of 40 held-out
-        runs (seeds 20-29; off: 39, world 22 at 17.9 x the bound) and on
-        world 11 (off: 13.5 x), but the median kidnap recovery went from 95
-        to 121 m, and in the small synthetic world of
-        ``tests/lgpr_eval/test_compare.py`` a 9 m kidnap was not recovered in
-        30 m (70-100 scans when off).
+        (off). 0.1 (the default): a spell of rain or another lane lasts about
+        ten lengths (70-80 m) on average. It acts from the first fix on (it
+        protects a fix; before one, every place is judged at the full rate).
+        While on, an estimate is confident only while "informative" holds at
+        least half the (weighted) probability. The trade-off, measured on the
+        evaluation worlds (600 m, 2,000 particles, frames every 5th scan;
+        issue 16): started at the truth, 220 of 220 runs stayed within the
+        bound of 2 m + 2 % of the distance (worlds 0-39, two generator draws
+        of 20-39; off: 213, lane changes up to 17.9 x the bound on worlds 11,
+        22, 35 and 37), but the median kidnap recovery was 20-40 % longer
+        (103-131 m against 87-102 m): a kidnapped place can explain its
+        scans as "uninformative" instead of losing weight at the full rate.
     motion_noise_frac : float
         Along-track noise standard deviation per metre driven [m/m].
     motion_noise_floor_m : float
@@ -241,7 +242,7 @@ class ParticleFilterConfig:
     lost_fast_rate: float = 0.5
     confirm_lengths: float = 1.0
     reference_snr_weights: bool = True
-    informative_switch: float = 0.0
+    informative_switch: float = 0.1
     motion_noise_frac: float = 0.05
     motion_noise_floor_m: float = 0.01
     odometry_scale_std: float = 0.01

@@ -31,6 +31,13 @@ marginalised analytically as in a Rao-Blackwellised filter, Doucet et al.
     full rate. So a kidnapped cloud's true place still wins, while in
     another lane (every place ``L < 1``) the least-wrong place no longer
     gains on the truth frame after frame.
+
+The filter (:mod:`localizers.particle_filter`) keeps every particle at
+``INFORMATIVE_START`` until its first fix: before one there is no tracked
+place to protect, and wrong places that explain their scans away would only
+slow the search. The price after a fix: a kidnapped place, too, can explain
+its scans as uninformative, so a kidnapping is recovered more slowly (the
+true place must win on its own evidence; issue 16 has the figures).
 """
 
 from __future__ import annotations
@@ -77,7 +84,10 @@ def informative_update(
     ([0.94, 0.098], [0.902, -0.093])
     """
     q = min(0.5, switch_per_length * kappa)
-    prior = np.clip(p * (1.0 - q) + (1.0 - p) * q, 1e-12, 1.0 - 1e-12)
-    a = np.log(prior) + kappa * log_lik
-    log_increment = np.logaddexp(a, np.log1p(-prior))
-    return np.exp(a - log_increment), log_increment
+    prior = np.clip(p * (1.0 - 2.0 * q) + q, 1e-12, 1.0 - 1e-12)  # p (1 - q) + (1 - p) q
+    # The robust ratio is bounded (log eps <= log L <= max_log_lr), so L^kappa
+    # is safe to exponentiate (clipped against an absurd cap): one exp and one
+    # log per particle instead of the log domain's four transcendentals.
+    lik = np.exp(np.minimum(kappa * log_lik, 700.0))
+    mix = 1.0 + prior * (lik - 1.0)  # p L^kappa + (1 - p), >= min(L^kappa, 1) > 0
+    return prior * lik / mix, np.log(mix)

@@ -63,8 +63,8 @@ def world() -> dict[str, NDArray]:
 
 @pytest.fixture(scope="module")
 def long_world() -> dict[str, NDArray]:
-    """400 scans (about 40 m): room for a kidnapping after convergence and a recovery."""
-    return make_world(400)
+    """600 scans (about 60 m): room for a kidnapping after convergence and a recovery."""
+    return make_world(600)
 
 
 def compare(world, **kwargs) -> ComparisonResult:
@@ -138,15 +138,15 @@ def test_both_localizers_from_an_unknown_start(world) -> None:
 
 
 def test_kidnapping_recovery_is_measured(long_world) -> None:
-    # A 9 m backward teleport after the filter converged (about scan 20), with 300
-    # scans (30 m) left: the filter must notice it (lost detector, injection) and
+    # A 9 m backward teleport after the filter converged (about scan 20), with 500
+    # scans (50 m) left: the filter must notice it (lost detector, injection) and
     # re-localise, but only on evidence accumulated over several metres (it took
-    # 70-100 scans on four generator seeds).
+    # 238-361 scans on six generator seeds; 105-401 with informative_switch = 0).
     res = compare(long_world, kidnap_at=100, kidnap_to=10)
     pf = res.runs["particle_filter"]
-    assert res.kidnap_at == 100 and len(res.true_positions) == 400
+    assert res.kidnap_at == 100 and len(res.true_positions) == 600
     assert pf.errors_m[99] < 0.5 and pf.errors_m[100] > 8.0
-    assert pf.metrics.recovery_scans is not None and pf.metrics.recovery_scans < 200
+    assert pf.metrics.recovery_scans is not None and pf.metrics.recovery_scans < 450
     assert np.all(pf.errors_m[100 + pf.metrics.recovery_scans :] < 0.5)  # and keeps it
     assert pf.metrics.recovery_s == pytest.approx(pf.metrics.recovery_scans * PERIOD_S)
     assert res.runs["sequence"].errors_m[100] > 8.0

@@ -20,6 +20,7 @@ GRID_Y_M = ARRAY_M / CHANNELS / 3  # texture grid across track [m]
 MAP_STEP_M = 0.1  # map frame spacing [m]
 MAP_LENGTH_M = 60.0
 LOOK_N = 30  # scans (6 m) of the far look-alike stretch
+KIDNAP_AT = 60  # the scan at which kidnap_run teleports the vehicle
 
 
 class SyntheticGround:
@@ -126,27 +127,33 @@ def test_tracks_through_speed_changes(ground, prior_map) -> None:
     assert np.median(err[15:]) < 0.1
 
 
-def test_recovers_from_kidnapping(ground, prior_map) -> None:
-    scans_a, odo_a, true_a = drive(ground, np.full(100, 0.2), start_m=5.0, seed=1)
-    scans_b, odo_b, true_b = drive(ground, np.full(100, 0.2), start_m=40.0, seed=2)
+def kidnap_run(ground) -> tuple[NDArray, NDArray, NDArray]:
+    """60 scans from 5 m, a teleport 18 m ahead at scan 60, then 125 scans (25 m) from 35 m."""
+    scans_a, odo_a, true_a = drive(ground, np.full(KIDNAP_AT, 0.2), start_m=5.0, seed=1)
+    scans_b, odo_b, true_b = drive(ground, np.full(125, 0.2), start_m=35.0, seed=2)
     scans = np.concatenate([scans_a, scans_b])
     odo = np.concatenate([odo_a, odo_b])
-    odo[100] = odo_a[99]  # odometry does not see the teleport
-    true = np.concatenate([true_a, true_b])
+    odo[KIDNAP_AT] = odo_a[-1]  # odometry does not see the teleport
+    return scans, odo, np.concatenate([true_a, true_b])
+
+
+def test_recovers_from_kidnapping(ground, prior_map) -> None:
+    scans, odo, true = kidnap_run(ground)
     est = make_pf(prior_map).localize(scans, odo)
     err = errors(est, true)
-    assert err[20:100].max() < 0.3
-    assert err[100] > 10.0  # kidnapped
-    # recovered within 60 scans: injection waits for a persistent drop, the
-    # injected particles carry only the jump prior (kidnap_rate_per_m x distance)
-    # and the far mode must outweigh the whole drift region over one correlation
-    # length before the estimate jumps; the tempered evidence then tightens it
-    assert err[160:].max() < 0.3
-    assert err[160:].mean() < 0.25
-    assert err[180:].mean() < 0.2
+    assert err[20:KIDNAP_AT].max() < 0.3
+    assert err[KIDNAP_AT] > 15.0  # kidnapped
+    # Recovered: injection waits for a persistent drop, the injected particles
+    # carry only the jump prior (kidnap_rate_per_m x distance) and the far mode
+    # must outweigh the whole drift region over one correlation length before
+    # the estimate jumps; the tempered evidence then tightens it. Over seven
+    # generator seeds the last scan off by more than 0.3 m was 107-168 (93-126
+    # with informative_switch = 0: the kidnapped place then keeps losing weight
+    # instead of turning "uninformative").
+    assert err[175:].max() < 0.3
     # it is the random-particle injection of augmented MCL that recovers
     lost = errors(make_pf(prior_map, max_injection=0.0).localize(scans, odo), true)
-    assert lost[150:].min() > 5.0
+    assert lost[KIDNAP_AT + 50 :].min() > 5.0
 
 
 def test_estimates_lateral_offset_in_2d(ground, prior_map) -> None:
@@ -172,7 +179,7 @@ def test_prior_start(ground, prior_map) -> None:
     pf.reset()
     assert np.abs(pf.particles[:, 0] - 25.5).max() < 6.0
     est = pf.localize(scans, odo)
-    assert errors(est, true)[5:].max() < 0.3
+    assert errors(est, true)[8:].max() < 0.3  # 0.15-0.21 m over five generator seeds
 
 
 def test_mean_estimator_and_estimate_fields(ground, prior_map) -> None:
@@ -466,30 +473,28 @@ def test_a_far_look_alike_for_a_while_does_not_move_the_estimate(ground, prior_m
 
 
 def test_kidnap_recovers_with_no_false_fix_before(ground, prior_map) -> None:
-    scans_a, odo_a, true_a = drive(ground, np.full(100, 0.2), start_m=5.0, seed=1)
-    scans_b, odo_b, true_b = drive(ground, np.full(100, 0.2), start_m=40.0, seed=2)
-    scans, odo = np.concatenate([scans_a, scans_b]), np.concatenate([odo_a, odo_b])
-    odo[100] = odo_a[99]
-    true = np.concatenate([true_a, true_b])
+    scans, odo, true = kidnap_run(ground)
     est = make_pf(prior_map).localize(scans, odo)
     err = errors(est, true)
     conf = np.array([e.confident for e in est])
-    fixed = np.flatnonzero(conf[100:] & (err[100:] <= 2.0))
-    assert len(fixed) and fixed[0] < 60  # recovered
-    assert not np.any(conf[100 : 100 + fixed[0]] & (err[100 : 100 + fixed[0]] > 5.0))
+    fixed = np.flatnonzero(conf[KIDNAP_AT:] & (err[KIDNAP_AT:] <= 2.0))
+    # recovered (48-109 scans after the jump over seven generator seeds)
+    assert len(fixed) and fixed[0] < 115
+    after = slice(KIDNAP_AT, KIDNAP_AT + fixed[0])
+    assert not np.any(conf[after] & (err[after] > 5.0))
 
 
 def test_uninformative_stretch_is_recognised_and_never_confident(ground, prior_map) -> None:
     """Scans 60-179 (24 m) come from unrelated ground: no place looks right.
 
-    The shared "informative" state must fall below one half during the stretch
+    The weighted "informative" probability must fall below one half during the stretch
     (no fix is claimed then), come back above 0.9 on the mapped ground, and the
     estimate must stay within the odometry bound throughout.
     """
     scans, odo, true = drive(ground, np.full(240, 0.2), start_m=5.0, seed=4)
     other = SyntheticGround(np.random.default_rng(9), MAP_LENGTH_M + 5.0)
     scans[60:180] = other.scans(true[60:180], noise=0.7, rng=np.random.default_rng(6))
-    pf = make_pf(prior_map, informative_switch=0.1)
+    pf = make_pf(prior_map)  # the default: informative_switch = 0.1
     pf.prior = Prior(position_m=5.0, std_m=0.5)
     est = pf.localize(scans, odo)
     p = np.array([e.diagnostics["informative"] for e in est])
@@ -500,6 +505,22 @@ def test_uninformative_stretch_is_recognised_and_never_confident(ground, prior_m
     assert not np.any(conf & (p < 0.5))
     assert np.all(err <= 2.0 + 0.02 * np.cumsum(np.abs(odo[:, 0])))
     assert conf[220:].all() and err[220:].max() < 0.3
-    off = make_pf(prior_map)  # the default: off, the scans are always informative
+    off = make_pf(prior_map, informative_switch=0.0)  # off: the scans are always informative
     off.prior = Prior(position_m=5.0, std_m=0.5)
     assert min(e.diagnostics["informative"] for e in off.localize(scans, odo)) > 0.999
+
+
+def test_every_place_is_informative_until_the_first_fix(ground, prior_map) -> None:
+    """From an unknown start no place may explain its scans away as "uninformative".
+
+    The two-state model (``informative_switch``) protects a fix; before the first
+    one it would only let wrong places keep their weight and slow the search.
+    """
+    scans, odo, true = drive(ground, np.full(120, 0.15), start_m=20.0)
+    est = make_pf(prior_map).localize(scans, odo)
+    first = next(i for i, e in enumerate(est) if e.confident)
+    p = np.array([e.diagnostics["informative"] for e in est])
+    # one frame's update from 1 each time (0.98); letting the places keep their
+    # state before the fix gave a minimum of 0.83-0.86 (three generator seeds)
+    assert p[:first].min() > 0.95
+    assert errors(est, true)[first] < 0.3
