@@ -102,8 +102,10 @@ class ParticleFilterConfig:
         issue 16): started at the truth, 220 of 220 runs stayed within the
         bound of 2 m + 2 % of the distance (worlds 0-39, two generator draws
         of 20-39; off: 213, lane changes up to 17.9 x the bound on worlds 11,
-        22, 35 and 37), but the median kidnap recovery was 20-40 % longer
-        (103-131 m against 87-102 m): a kidnapped place can explain its
+        22, 35 and 37), but kidnappings were recovered later (held-out
+        worlds, two draws, medians: sunny 87 m against 70, rainy 182 against
+        113, snowy 212 against 146) and about as often (152 of 160 against
+        155, including the lane changes): a kidnapped place can explain its
         scans as "uninformative" instead of losing weight at the full rate.
     motion_noise_frac : float
         Along-track noise standard deviation per metre driven [m/m].
