@@ -100,8 +100,8 @@ class ParticleFilterConfig:
         least half the (weighted) probability. The trade-off, measured on the
         evaluation worlds (600 m, 2,000 particles, frames every 5th scan;
         issue 16): started at the truth, 220 of 220 runs stayed within the
-        bound of 2 m + 2 % of the distance (worlds 0-39, two generator draws
-        of 20-39; off: 213, lane changes up to 17.9 x the bound on worlds 11,
+        bound of 2 m + 2 % of the distance (35 world seeds of 0-39, 20-39 in
+        two generator draws; off: 213, lane changes up to 17.9 x the bound on worlds 11,
         22, 35 and 37), but kidnappings were recovered later (held-out
         worlds, two draws, medians: sunny 87 m against 70, rainy 182 against
         113, snowy 212 against 146) and about as often (152 of 160 against
