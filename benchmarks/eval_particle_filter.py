@@ -205,6 +205,8 @@ def main() -> None:
         "--protocols", nargs="+", default=["truth", "unknown", "kidnap"], help="what to run"
     )
     args = parser.parse_args()
+    if args.draw < 0:
+        parser.error(f"--draw must be a non-negative integer, got {args.draw}")
     changes = json.loads(args.config) if args.config else {}
     cfg = ParticleFilterConfig.from_dict({"n_particles": args.particles} | changes)
     rows = []
