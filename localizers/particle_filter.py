@@ -519,7 +519,7 @@ class ParticleFilterLocalizer(Localizer):
             # Lost detector: running log odds of "tracking" (z ~ N(m, 1) at the
             # estimate) against "lost" (z ~ N(0, 1)), per frame m z - m^2 / 2.
             m = self.snr_ref.value if cfg.snr_gate else self.snr.value
-            z_pred = float(np.dot(np.exp(log_w_prev), self._z))
+            z_pred = float(np.dot(np.exp(log_w_prev), self._z))  # predictive-weighted z
             self.lost_detector.update(z_pred, m, ds)
             # Untempered predictive likelihood for w_slow / w_fast: the surprise of
             # this frame, whatever its weight in the posterior.
@@ -533,7 +533,6 @@ class ParticleFilterLocalizer(Localizer):
             # (the weights use m). The lost detector's reference m learns only
             # while it favours tracking: after a kidnapping the tracked place must
             # keep looking wrong against it, not redefine what "right" looks like.
-            z_pred = float(np.dot(np.exp(log_w_prev), self._z))
             self.snr.update(z_pred)
             if not self.lost_detector.lost:
                 self.snr_ref.update(z_pred)

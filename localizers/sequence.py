@@ -272,11 +272,24 @@ def _candidates(
     else:
         per_speed = sums.speeds_at(idx[0])[None]  # (1, K, nV)
     v = np.argmax(per_speed == top[:, :, None], axis=2)
+    return idx, _mean_score(top, length, fixed), config.speeds[v].astype(np.float32), dist
+
+
+def _arithmetic(
+    s: NDArray[np.float32], config: SequenceMatchConfig, lo: float, hi: float
+) -> tuple[NDArray, FixedPoint | None]:
+    """``s`` in the line sums' arithmetic: as it is (float32), or quantised (fixed16)."""
+    if config.precision != "fixed16" or not s.size:
+        return s, None
+    fixed = FixedPoint.for_range(lo, hi, config.dl)
+    return fixed.quantize(s), fixed
+
+
+def _mean_score(sums: NDArray, length: int, fixed: FixedPoint | None) -> NDArray[np.float32]:
+    """Mean similarity of lines of ``length`` frames from their sums (float32 or fixed point)."""
     if fixed is None:
-        mean = (top / np.float32(length)).astype(np.float32)
-    else:
-        mean = fixed.mean_score(top, length)
-    return idx, mean, config.speeds[v].astype(np.float32), dist
+        return (sums / np.float32(length)).astype(np.float32)
+    return fixed.mean_score(sums, length)
 
 
 def _pick(
@@ -343,10 +356,7 @@ def match_sequences(similarity: NDArray, config: SequenceMatchConfig) -> Sequenc
     lo, hi = value_range(s)
     if not (np.isfinite(lo) and np.isfinite(hi)):
         raise ValueError("similarity matrix contains NaN or Inf values")
-    fixed = None
-    if config.precision == "fixed16" and s.size:
-        fixed = FixedPoint.for_range(lo, hi, config.dl)
-        s = fixed.quantize(s)
+    s, fixed = _arithmetic(s, config, lo, hi)
     k = config.top_k
     out_idx = np.empty((n_q, k), np.int64)
     out_val = np.empty((n_q, k), np.float32)
@@ -398,10 +408,7 @@ def match_sequences_loop(
     s = np.asarray(similarity, dtype=np.float32)
     n_q, n_map = s.shape
     check_geometry(n_map, config)
-    fixed = None
-    if config.precision == "fixed16":
-        fixed = FixedPoint.for_range(*value_range(s), config.dl)
-        s = fixed.quantize(s)
+    s, fixed = _arithmetic(s, config, *value_range(s))
     offsets, speeds = config.offsets(), config.speeds
     k = config.top_k
     out = [np.empty((n_q, k), np.int64), np.empty((n_q, k), np.float32)]
@@ -431,7 +438,7 @@ def match_sequences_loop(
         dist[t] = distinctness(best, config.exclusion)[0]
         idx, val = top_k(best, k, config.nms_radius)
         vv = speeds[np.take_along_axis(sidx, idx, axis=1)]
-        val = val / np.float32(length) if fixed is None else fixed.mean_score(val, length)
+        val = _mean_score(val, length, fixed)
         out[0][t], out[1][t], out_v[t], window[t] = idx[0], val[0], vv[0], length
     return SequenceMatches(out[0], out[1], out_v, window, dist)
 
