@@ -25,6 +25,7 @@ import sys
 import tempfile
 import time
 from pathlib import Path
+from typing import Any
 
 from lgpr_eval.core.benchmark import without_timings
 
@@ -47,11 +48,39 @@ def run_tree(tree: Path, out: Path, args: argparse.Namespace) -> float:
     return time.perf_counter() - t0
 
 
+def without_rows(data: Any, labels: set[str]) -> Any:
+    """``data`` less every entry named by one of ``labels``: dict keys, and list items
+    (rows) holding such a name as a value."""
+    if isinstance(data, dict):
+        return {k: without_rows(v, labels) for k, v in data.items() if k not in labels}
+    if isinstance(data, list):
+        return [without_rows(x, labels) for x in data if not _names_one_of(x, labels)]
+    return data
+
+
+def _names_one_of(row: Any, labels: set[str]) -> bool:
+    return isinstance(row, dict) and bool(labels & {v for v in row.values() if isinstance(v, str)})
+
+
+def table_without_rows(text: bytes, labels: set[str]) -> bytes:
+    """A Markdown or CSV table less the lines that have one of ``labels`` as a cell."""
+    keep = []
+    for line in text.decode().splitlines(keepends=True):
+        cells = {c.strip().strip('"') for c in line.replace("|", ",").split(",")}
+        if not labels & cells:
+            keep.append(line)
+    return "".join(keep).encode()
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--baseline", default="main", help="git revision to compare against")
     parser.add_argument("--length", type=float, default=120.0, help="map length [m]")
     parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1], help="world seeds")
+    parser.add_argument(
+        "--except-rows", nargs="+", default=[], metavar="LABEL",
+        help="also compare without these rows (methods whose arithmetic changed on purpose)",
+    )  # fmt: skip
     args = parser.parse_args()
     with tempfile.TemporaryDirectory() as tmp:
         base = Path(tmp) / "baseline"
@@ -84,17 +113,27 @@ def main() -> None:
     emit("wall_ratio", walls["baseline"] / walls["working tree"], "x", **context)
     same = data["baseline"] == data["working tree"]
     emit("same_numbers", float(same), "bool", **context)
-    diff = sorted(set(tables["baseline"]) ^ set(tables["working tree"])) + [
-        k for k in tables["baseline"] if tables["working tree"].get(k, b"") != tables["baseline"][k]
-    ]
-    emit(
-        "same_tables",
-        float(not diff),
-        "bool",
-        files=len(tables["baseline"]),
-        differ=diff,
-        **context,
-    )
+    same_tables, differ = compare_tables(tables)
+    files = len(tables["baseline"])
+    emit("same_tables", same_tables, "bool", files=files, differ=differ, **context)
+    if args.except_rows:
+        labels = set(args.except_rows)
+        base, tree = (without_rows(data[k], labels) for k in ("baseline", "working tree"))
+        context["except_rows"] = sorted(labels)
+        emit("same_numbers_except_rows", float(base == tree), "bool", **context)
+        cut = {
+            name: {k: table_without_rows(v, labels) for k, v in t.items()}
+            for name, t in tables.items()
+        }
+        same_tables, differ = compare_tables(cut)
+        emit("same_tables_except_rows", same_tables, "bool", differ=differ, **context)
+
+
+def compare_tables(tables: dict[str, dict[str, bytes]]) -> tuple[float, list[str]]:
+    """``(1 or 0, the files that differ)`` of the two runs' tables."""
+    base, tree = tables["baseline"], tables["working tree"]
+    diff = sorted(set(base) ^ set(tree)) + [k for k in base if tree.get(k, b"") != base[k]]
+    return float(not diff), diff
 
 
 if __name__ == "__main__":

@@ -30,6 +30,7 @@ from __future__ import annotations
 
 import abc
 import dataclasses
+from collections.abc import Hashable
 from dataclasses import dataclass
 from typing import ClassVar, TypeVar
 
@@ -91,6 +92,14 @@ class Descriptor(abc.ABC):
     def dim(self, scan_shape: tuple[int, int]) -> int:
         """Descriptor length ``D`` for scans of shape ``(channels, samples)``."""
         return int(self._extract(np.zeros((1, *scan_shape), np.float32)).shape[1])
+
+    def identity(self) -> Hashable:
+        """A value equal for two descriptors exactly when they compute the same thing.
+
+        The parameters (a frozen dataclass compares by value); a descriptor that reads
+        a file adds the file's stamp. Caches of derived data key on it.
+        """
+        return self
 
     @abc.abstractmethod
     def _extract(self, scans: NDArray[np.float32]) -> NDArray[np.float32]: ...

@@ -62,6 +62,15 @@ class HybridConfig(FromDictMixin):
     veto_trust : float
         A disagreeing candidate with at least this trust makes the estimate
         not confident, in [0, 1] (1: only a candidate without any rival).
+    row_dim : int
+        Dimension of the PCA projection of the map (top principal directions,
+        :func:`~localizers.particle_filter.measurement.project_map`) in which the
+        matcher's similarity row is computed: ``n_map x row_dim`` multiply-adds
+        per frame instead of ``n_map x D`` (D = 4,059 for raw scans of the
+        default radar; 256 dimensions keep about 97 % of the map's energy). The
+        filter then measures its particles exactly, as the plain filter does.
+        ``0``, or not fewer than the descriptor's length: the exact row, shared
+        with the filter (``full_rows``). >= 0.
     """
 
     particle_filter: ParticleFilterConfig = ParticleFilterConfig()  # noqa: RUF009 (frozen)
@@ -75,6 +84,7 @@ class HybridConfig(FromDictMixin):
     agree_m: float = 2.0
     speed_tolerance: float = 1.0
     veto_trust: float = 0.6
+    row_dim: int = 256
 
     def __post_init__(self) -> None:
         if not isinstance(self.particle_filter, ParticleFilterConfig):
@@ -104,3 +114,4 @@ class HybridConfig(FromDictMixin):
         check_positive("agree_m", self.agree_m, unit="m")
         check_positive("speed_tolerance", self.speed_tolerance)
         check_range("veto_trust", self.veto_trust, 0.0, 1.0)
+        check_int("row_dim", self.row_dim, lo=0)

@@ -17,13 +17,18 @@ decide between them. ROS amcl keeps augmented MCL's ``recovery_alpha_slow``
 uniformly over the free map; here the matcher supplies the places instead.
 
 Per frame
-    1. The filter predicts with the odometry and computes the scan's
-       similarity with the whole map once (``full_rows``: one NCC row, its
-       centred descriptors' NCC); every particle's similarity is read from
-       that row, and so is the background the likelihood is standardised against.
-    2. The same row goes into the streaming matcher: its top-K lines (where
-       each ends now, its score and its speed) and the distinctness of the
-       best one, the matcher's *trust*.
+    1. The filter predicts with the odometry and measures the scan: the NCC
+       of its centred descriptor with the map frames its particles touch, as
+       the plain filter does.
+    2. The scan's similarity with the whole map, one row, goes into the
+       streaming matcher: its top-K lines (where each ends now, its score and
+       its speed) and the distinctness of the best one, the matcher's
+       *trust*. The row is the NCC in the map's top ``row_dim`` principal
+       directions (``config.row_dim``, fitted on the map: about 16 times fewer
+       multiply-adds than the exact row for raw scans, which made the
+       3 km benchmark's hybrid rows quadratic in cost); with ``row_dim`` 0
+       it is the exact row, computed once and shared with the filter
+       (``full_rows``), which then reads every particle's similarity from it.
     3. The filter weighs, estimates and reports (its tracked mode, interval,
        ``confident``), exactly as the plain filter.
     4. Proposal (:mod:`localizers.hybrid.proposals`): if the window is full,
@@ -76,7 +81,7 @@ from numpy.typing import NDArray
 
 from lgpr_common import ConfigTypeError
 from localizers.base import Localizer, check_scan
-from localizers.descriptors.catalog import Descriptor
+from localizers.descriptors.catalog import Descriptor, get_descriptor
 from localizers.hybrid.config import HybridConfig
 from localizers.hybrid.proposals import birth_rate, distinct_lines, line_weights, plausible_speed
 from localizers.particle_filter.births import Births
@@ -149,8 +154,15 @@ class HybridLocalizer(Localizer):
             rng=rng,
             descriptor=descriptor,
             prior=prior,
-            full_rows=True,
+            full_rows=not self._projected_rows(map_scans, descriptor),
         )
+        self._row_basis_t: NDArray[np.float32] | None = None
+        self._row_map: NDArray[np.float32] | None = None
+        if not self.filter.full_rows:
+            projection = self.filter.map_projection(self.config.row_dim)
+            if projection.basis is not None:
+                self._row_basis_t = np.ascontiguousarray(projection.basis.T)  # (k, D)
+                self._row_map = projection.flat  # (n_map, k)
         self.scan_shape = self.filter.scan_shape
         self.map_positions = self.filter.map_positions
         n_map = len(self.map_positions)
@@ -162,6 +174,25 @@ class HybridLocalizer(Localizer):
         self._window_ds: collections.deque[float] = collections.deque(maxlen=dl)
         self._window_live: collections.deque[bool] = collections.deque(maxlen=dl)
         self._reset()
+
+    def _projected_rows(self, map_scans: NDArray, descriptor: Descriptor | None) -> bool:
+        """Whether ``row_dim`` asks for a projection (fewer dimensions than the descriptor's)."""
+        dim = self.config.row_dim
+        if dim == 0:
+            return False
+        if descriptor is None:
+            descriptor = get_descriptor(self.config.particle_filter.descriptor)
+        shape = np.shape(map_scans)
+        return len(shape) == 3 and dim < descriptor.dim((int(shape[1]), int(shape[2])))
+
+    def _row(self) -> NDArray[np.float32]:
+        """This frame's similarity row ``(n_map,)`` for the matcher: the filter's exact row,
+        or the projected NCC ``(P^T m) . (P^T q)`` of the centred, standardised descriptors."""
+        if self._row_map is None or self._row_basis_t is None:
+            return self.filter.last_row
+        # einsum, not BLAS gemv: single-threaded and steady (as the filter's rows)
+        q = np.einsum("kd,d->k", self._row_basis_t, self.filter.matcher.newest.reshape(-1))
+        return np.einsum("nk,k->n", self._row_map, q)
 
     def set_start(
         self, rng: np.random.Generator, position_m: float | None, std_m: float | None
@@ -213,7 +244,7 @@ class HybridLocalizer(Localizer):
     def _propose(self, estimate: ParticleEstimate) -> Births | None:
         """The matcher's step on the filter's row, and the births it proposes (module docstring)."""
         cfg = self.config
-        idx, scores, speeds, trust = self._push(self.filter.last_row, live=True)
+        idx, scores, speeds, trust = self._push(self._row(), live=True)
         full = self.matcher.count >= cfg.sequence.dl and all(self._window_live)
         if not full:
             return None

@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import functools
 import os
+from collections.abc import Hashable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, ClassVar
@@ -104,6 +105,12 @@ class MWSDescriptor(Descriptor):
         return _cached_network(
             str(path.resolve()), st.st_mtime_ns, st.st_size, _device(self.device)
         )
+
+    def identity(self) -> Hashable:
+        """The parameters and the weights file's resolved path, mtime and size."""
+        path = self.weights_path
+        st = os.stat(path)
+        return (self, str(path.resolve()), st.st_mtime_ns, st.st_size)
 
     def dim(self, scan_shape: tuple[int, int]) -> int:
         """Descriptor length (fixed by the network; ``scan_shape`` must be the trained one)."""

@@ -108,11 +108,11 @@ from localizers.particle_filter.inputs import check_positions, require_odometry,
 from localizers.particle_filter.likelihood import (
     SnrEstimator,
     background_indices,
-    correlation_length_m,
     log_likelihood,
     standardise_similarity,
 )
-from localizers.particle_filter.measurement import MapMatcher
+from localizers.particle_filter.map_model import MapModel, build_map_model, content_key, memoised
+from localizers.particle_filter.measurement import MapMatcher, Projection, project_map
 from localizers.particle_filter.modes import Mode, ModeTracker, heaviest_bins, weighted_quantiles
 from localizers.particle_filter.resampling import RESAMPLERS
 from localizers.sequence.similarity import standardise
@@ -211,22 +211,20 @@ class ParticleFilterLocalizer(Localizer):
         self.map_positions = check_positions(map_positions, len(map_scans))
         self.scan_shape = (int(map_scans.shape[1]), int(map_scans.shape[2]))
         self._set_geometry()
-        raw = self._describe(map_scans)  # (n_map, D) or (n_map, C, d1)
-        self.descriptor_shape: tuple[int, ...] = tuple(raw.shape[1:])
-        self.map_mean = raw.mean(axis=0, dtype=np.float64).astype(np.float32)
         cfg = self.config
+        model = self._map_model(map_scans)
+        self.descriptor_shape: tuple[int, ...] = tuple(model.descriptors.shape[1:])
+        self.map_mean = model.mean
         self.matcher = MapMatcher(
-            standardise(raw - self.map_mean),
+            model.descriptors,
             max_shift=self._max_shift,
             history=cfg.history,
             projection_dim=cfg.projection_dim,
             exact_max_frames=cfg.exact_max_frames,
             dense_fraction=cfg.dense_fraction,
+            projection=model.projection,
         )
-        del raw
-        self.correlation_length_m = cfg.correlation_length_m or correlation_length_m(
-            self.matcher._flat, self._dp
-        )
+        self.correlation_length_m = cfg.correlation_length_m or model.correlation_length_m
         self._background = background_indices(len(self.map_positions), cfg.n_background)
         self._background_rows = np.ascontiguousarray(self.matcher._flat[self._background])
         self._background_proj = (
@@ -268,6 +266,33 @@ class ParticleFilterLocalizer(Localizer):
         check_count(f"mode bins ({self._p1 - self._p0:.4g} m map / mode_bin_m)", span_bins)
         bins = math.floor(span_bins) + 1
         self._n_bins = int(bins)
+
+    def _map_model(self, map_scans: NDArray) -> MapModel:
+        """The map's :class:`~localizers.particle_filter.map_model.MapModel`, shared by
+        every filter built on the same scans with the same descriptor, mode and projection."""
+        cfg = self.config
+        need_length = not cfg.correlation_length_m
+        identity = self.descriptor.identity()
+        try:
+            hash(identity)
+        except TypeError:  # a descriptor without value identity: nothing to share safely
+            key = None
+        else:
+            parts = (identity, cfg.mode, cfg.projection_dim, self._dp, need_length)
+            key = content_key(map_scans, *parts)
+
+        def build() -> MapModel:
+            raw = self._describe(map_scans)  # (n_map, D) or (n_map, C, d1)
+            return build_map_model(raw, cfg.projection_dim, self._dp, correlation=need_length)
+
+        self._model_key = key
+        return memoised(key, build)
+
+    def map_projection(self, dim: int) -> Projection:
+        """The standardised map's PCA projection to ``dim`` dimensions, memoised with the
+        map model (:func:`~localizers.particle_filter.measurement.project_map`)."""
+        key = None if self._model_key is None else (self._model_key, "projection", dim)
+        return memoised(key, lambda: project_map(self.matcher.map_desc, dim))
 
     def _describe(self, scans: NDArray) -> NDArray[np.float32]:
         """Raw descriptors: ``(n, D)`` in 1D, per channel ``(n, C, d1)`` in 2D."""

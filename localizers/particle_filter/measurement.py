@@ -31,6 +31,7 @@ Exact and projected similarity
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -116,6 +117,40 @@ def shift_pairs(channels: int, max_shift: int) -> tuple[NDArray, ...]:
     return idx, cm_all[idx, cq], cq, weight
 
 
+@dataclasses.dataclass(frozen=True, eq=False)
+class Projection:
+    """The map's PCA projection: basis ``(d, k)``, projected map ``(n_map, k')``, energy kept.
+
+    ``basis`` is ``None`` (and ``flat`` empty, ``energy`` 1) when the projection is off.
+    """
+
+    basis: NDArray[np.float32] | None
+    flat: NDArray[np.float32]
+    energy: float
+
+
+def project_map(map_desc: NDArray[np.float32], projection_dim: int) -> Projection:
+    """:func:`fit_projection` on the standardised map descriptors, and the map projected.
+
+    ``map_desc`` is ``(n_map, D)`` (1D) or ``(n_map, C, d1)`` (2D: fitted per
+    channel, ``ceil(projection_dim / C)`` dimensions); 0 dimensions, or not
+    fewer than the descriptor's, switch the projection off.
+    """
+    n_map, d_last = len(map_desc), map_desc.shape[-1]
+    two_d = map_desc.ndim == 3
+    dim = math.ceil(projection_dim / map_desc.shape[1]) if two_d else projection_dim
+    if not 0 < dim < d_last:
+        return Projection(None, np.zeros((n_map, 0), np.float32), 1.0)
+    basis = fit_projection(map_desc.reshape(-1, d_last), dim)
+    projected = map_desc @ basis  # (n_map, k) or (n_map, C, k1)
+    total = _sum_squares(map_desc.reshape(n_map, -1))
+    kept = _sum_squares(projected.reshape(n_map, -1))
+    energy = kept / total if total > 0 else 1.0
+    flat = np.ascontiguousarray(projected.reshape(n_map, -1))
+    basis.flags.writeable = flat.flags.writeable = False  # shared between filters (map_model)
+    return Projection(basis, flat, energy)
+
+
 class MapMatcher:
     """Similarity table of the map against the last ``history`` query descriptors.
 
@@ -135,6 +170,9 @@ class MapMatcher:
     dense_fraction : float
         1D: fill the whole table with one matmul when more than this fraction
         of the map is touched.
+    projection : Projection, optional
+        :func:`project_map` of ``map_desc`` and ``projection_dim``, when the caller
+        has it already (the filter's memoised :mod:`~localizers.particle_filter.map_model`).
 
     Attributes
     ----------
@@ -155,6 +193,7 @@ class MapMatcher:
         projection_dim: int,
         exact_max_frames: int,
         dense_fraction: float,
+        projection: Projection | None = None,
     ) -> None:
         self.map_desc = map_desc
         n_map = len(map_desc)
@@ -168,17 +207,12 @@ class MapMatcher:
         self._flat = map_desc.reshape(n_map, -1)
         if self.two_d:
             self._pairs = shift_pairs(map_desc.shape[1], max_shift)
-        self.basis: NDArray[np.float32] | None = None
-        self.energy = 1.0
-        d_last = map_desc.shape[-1]
-        dim = math.ceil(projection_dim / map_desc.shape[1]) if self.two_d else projection_dim
-        if 0 < dim < d_last:
-            self.basis = fit_projection(map_desc.reshape(-1, d_last), dim)
-            projected = map_desc @ self.basis  # (n_map, k) or (n_map, C, k1)
-            total = _sum_squares(self._flat)
-            kept = _sum_squares(projected.reshape(n_map, -1))
-            self.energy = kept / total if total > 0 else 1.0
-            self._proj_flat = np.ascontiguousarray(projected.reshape(n_map, -1))
+        if projection is None:
+            projection = project_map(map_desc, projection_dim)
+        self.basis: NDArray[np.float32] | None = projection.basis
+        self.energy = projection.energy
+        if projection.basis is not None:
+            self._proj_flat = projection.flat
         self.last_projected = False
         self.clear()
 
@@ -223,6 +257,11 @@ class MapMatcher:
             self._full_lags = min(self._full_lags + 1, len(self.hist_desc))
         else:
             self._full_lags = 0
+
+    @property
+    def newest(self) -> NDArray[np.float32]:
+        """The newest query descriptor pushed (standardised; a view, valid until the next push)."""
+        return self.hist_desc[0]
 
     @property
     def last_row(self) -> NDArray[np.float32]:

@@ -12,7 +12,7 @@ from scipy import ndimage
 from lgpr_common import ConfigError, ConfigTypeError, UnknownNameError
 from localizers import HybridConfig, HybridLocalizer, ParticleFilterConfig, ParticleFilterLocalizer
 from localizers.particle_filter.births import Births, prior_log_weights
-from localizers.particle_filter.measurement import MapMatcher
+from localizers.particle_filter.measurement import MapMatcher, fit_projection
 from localizers.registry import LocalizerSettings, build_localizer
 from localizers.sequence.matching import SequenceMatchConfig
 
@@ -168,19 +168,48 @@ def test_one_similarity_row_per_frame_shared_with_the_matcher(world, monkeypatch
     assert counts == {"full": 40, "match": 0, "same": 40}
 
 
-def test_batch_equals_stream_and_same_seed_same_bytes(world) -> None:
+def test_projected_row_is_the_ncc_in_the_map_principal_directions(world, monkeypatch) -> None:
+    """``row_dim`` below the descriptor's length: the matcher's row is the projected NCC
+    (an independent fit on the filter's standardised map), the filter measures exactly,
+    and the kidnapping is still recovered from."""
+    hyb = make(world, row_dim=16)  # raw descriptor: 4 x 24 = 96 dimensions
+    assert not hyb.filter.full_rows
+    basis = fit_projection(np.asarray(hyb.filter.matcher.map_desc), 16)
+    projected_map = np.asarray(hyb.filter.matcher.map_desc) @ basis
+    rows: list[tuple[NDArray, NDArray]] = []
+    seq_push = hyb.matcher.push
+
+    def checking_push(row):
+        q = hyb.filter.matcher.newest.copy()
+        rows.append((row.copy(), projected_map @ (basis.T @ q)))
+        return seq_push(row)
+
+    monkeypatch.setattr(hyb.matcher, "push", checking_push)
+    scans, odo, true = kidnapped(world)
+    pos, conf, _ = run(hyb, scans, odo, 10.0)
+    assert len(rows) == len(scans)
+    for row, expected in rows:
+        np.testing.assert_allclose(row, expected, rtol=1e-4, atol=1e-5)
+    exact = np.asarray(hyb.filter.matcher.map_desc) @ hyb.filter.matcher.newest
+    assert not np.allclose(rows[-1][0], exact, atol=1e-3)  # a projection, not the exact row
+    hybrid = recovered_after(pos, conf, true, KIDNAP_AT)
+    assert hybrid is not None and hybrid <= 30
+
+
+@pytest.mark.parametrize("row_dim", [0, 16])  # the exact shared row, the projected row
+def test_batch_equals_stream_and_same_seed_same_bytes(world, row_dim: int) -> None:
     scans, odo, _ = kidnapped(world)
     scans, odo = scans[60:130], odo[60:130]
-    batch = make(world, seed=11).localize(scans, odo)
-    a = make(world, seed=11)
+    batch = make(world, seed=11, row_dim=row_dim).localize(scans, odo)
+    a = make(world, seed=11, row_dim=row_dim)
     a.reset()
     stream = [a.update(s, o) for s, o in zip(scans, odo, strict=True)]
-    again = make(world, seed=11).localize(scans, odo)
+    again = make(world, seed=11, row_dim=row_dim).localize(scans, odo)
     for x, y, z in zip(batch, stream, again, strict=True):
         assert x.position == y.position == z.position
         assert x.confident == y.confident == z.confident
         assert x.diagnostics == y.diagnostics == z.diagnostics
-    other = make(world, seed=12).localize(scans, odo)
+    other = make(world, seed=12, row_dim=row_dim).localize(scans, odo)
     assert any(x.position != y.position for x, y in zip(batch, other, strict=True))
 
 

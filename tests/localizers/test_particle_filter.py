@@ -12,6 +12,7 @@ from scipy import ndimage
 from localizers.base import Estimate
 from localizers.descriptors.catalog import Descriptor, get_descriptor
 from localizers.particle_filter.filter import ParticleFilterConfig, ParticleFilterLocalizer, Prior
+from localizers.particle_filter.map_model import clear_map_models
 
 CHANNELS, SAMPLES = 11, 32
 ARRAY_M = 1.52  # array width [m]
@@ -271,6 +272,31 @@ def test_batch_equals_stream_and_same_seed_same_result(ground, prior_map) -> Non
     assert [e.position for e in batch] == [e.position for e in stream]
     other = make_pf(prior_map, seed=9).localize(scans, odo)
     assert [e.position for e in batch] == [e.position for e in other]
+
+
+def test_filters_on_one_map_share_its_model_and_compute_the_same(ground, prior_map) -> None:
+    """The memoised map model (map_model): a second filter on the same scans, descriptor,
+    mode and projection reads the first one's read-only arrays, and its estimates are
+    exactly those of a filter built from nothing; another mode, projection or map does not."""
+    scans, odo, _ = drive(ground, np.full(30, 0.15), start_m=15.0)
+    clear_map_models()
+    first = make_pf(prior_map, seed=9)
+    second = make_pf(prior_map, seed=9)
+    assert second.matcher.map_desc is first.matcher.map_desc
+    assert not second.matcher.map_desc.flags.writeable
+    assert second.correlation_length_m == first.correlation_length_m
+    shared = [e.position for e in second.localize(scans, odo)]
+    clear_map_models()
+    alone = [e.position for e in make_pf(prior_map, seed=9).localize(scans, odo)]
+    assert shared == alone
+    assert make_pf(prior_map, mode="2d").matcher.map_desc is not first.matcher.map_desc
+    assert make_pf(prior_map, projection_dim=8).matcher.basis.shape[1] == 8
+    other_map = (prior_map[0] + 0.0, prior_map[1])
+    other_map[0][0, 0, 0] += 1.0  # one sample differs: another map
+    moved = ParticleFilterLocalizer(
+        *other_map, ParticleFilterConfig(), rng=np.random.default_rng(0)
+    )
+    assert not np.array_equal(moved.matcher.map_desc, first.matcher.map_desc)
 
 
 def test_nan_or_constant_input_is_flagged_and_does_not_move_the_filter(ground, prior_map) -> None:
