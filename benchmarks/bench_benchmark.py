@@ -19,7 +19,9 @@ Figures
   quadratic), then times 3 seeds. ``benchmark_full_cpu_s_extrapolated``: the same
   for the CPU time (less sensitive to a shared machine's load; divided by the cores
   it is an idle machine's wall time if the pairs kept every core busy).
-  ``--full`` prints ``benchmark_full_s`` measured.
+  ``--full`` prints ``benchmark_full_s`` measured (``--no-extrapolation`` skips the
+  one-seed runs, ``--out DIR`` keeps its tables), with ``target_scaled_s``: the
+  issue's 1,800 s scaled by this machine's add rate.
 - ``numpy_add_gelem_per_s`` (and ``seq_match_10000_floor_s``): the floor of this
   machine (``bench_localizers.bench_floor``); issue 24's target is 30 minutes on 2
   cores where numpy adds 8.6 Gelem/s, scaled by this figure on another machine.
@@ -98,10 +100,25 @@ def main() -> None:
     )
     parser.add_argument("--workers", type=int, default=None, help="processes (default: cores)")
     parser.add_argument("--full", action="store_true", help="also run the full benchmark")
+    parser.add_argument(
+        "--no-extrapolation", action="store_true", help="with --full: skip the one-seed runs"
+    )
+    parser.add_argument("--out", default=None, help="with --full: keep its tables here")
     args = parser.parse_args()
-    bench_floor(np.random.default_rng(0))
+    add_rate = bench_floor(np.random.default_rng(0))
     ctx = {**machine_context(), "workers": args.workers or os.cpu_count()}
     ctx["threads"] = os.environ.get("OMP_NUM_THREADS", "default")
+    # Issue 24's target: 30 minutes on 2 cores where numpy adds 8.6 Gelem/s, scaled here.
+    target = {"target_s": 1800, "target_scaled_s": round(1800 * 8.6e9 / add_rate)}
+    target["numpy_add_gelem_per_s"] = round(add_rate / 1e9, 3)
+    if not args.no_extrapolation:
+        extrapolated(args, ctx, target)
+    if args.full:
+        full(args, ctx, target)
+
+
+def extrapolated(args: argparse.Namespace, ctx: dict, target: dict) -> None:
+    """The one-seed runs at two lengths and the extrapolation to the full benchmark."""
     runs = {}
     for length in args.lengths:
         runs[length] = one_seed(length, args.workers)
@@ -133,18 +150,28 @@ def main() -> None:
             simulate_s_per_seed=round(sim, 1),
             pairs_s_per_seed=round(pairs, 1),
             quadratic_share=round(share, 3),
-            target_s=1800,
             target_note="wall, 2 cores at numpy add 8.6 Gelem/s; CPU time / cores is the wall "
             "time of an idle machine if the pairs kept every core busy",
+            **target,
             **ctx,
         )
-    if args.full:
-        with tempfile.TemporaryDirectory() as tmp:
-            t0 = time.perf_counter()
-            run_benchmark(
-                FULL, RunCache(tmp, keep_in_memory=False), progress=True, workers=args.workers
-            )
-            emit("benchmark_full_s", time.perf_counter() - t0, "s", **ctx)
+
+
+def full(args: argparse.Namespace, ctx: dict, target: dict) -> None:
+    """The full default benchmark, measured (simulation and pairs), tables kept in ``--out``."""
+    from lgpr_eval.report.tables import write_benchmark
+
+    with tempfile.TemporaryDirectory() as tmp:
+        t0, c0 = time.perf_counter(), cpu_s()
+        results = run_benchmark(
+            FULL, RunCache(tmp, keep_in_memory=False), progress=True, workers=args.workers
+        )
+        wall, cpu = time.perf_counter() - t0, cpu_s() - c0
+    if args.out is not None:
+        write_benchmark(results, args.out)
+    emit("benchmark_full_s", wall, "s", cpu_s=round(cpu, 1), map_length_m=FULL.map_length_m,
+         seeds=list(FULL.world_seeds), note="measured: simulation and every pair, 3 km x 3 seeds",
+         **target, **ctx)  # fmt: skip
 
 
 if __name__ == "__main__":

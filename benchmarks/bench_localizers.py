@@ -155,8 +155,9 @@ def bench_sequence(rng: np.random.Generator, quick: bool) -> None:
     )
 
 
-def bench_floor(rng: np.random.Generator) -> None:
-    """What the batch matcher's element operations cost at numpy's add speed here."""
+def bench_floor(rng: np.random.Generator) -> float:
+    """What the batch matcher's element operations cost at numpy's add speed here;
+    returns the add rate [elements/s]."""
     from localizers.sequence.line_sums import TILE, _aligned, _program
 
     cfg = SequenceMatchConfig()
@@ -178,6 +179,7 @@ def bench_floor(rng: np.random.Generator) -> None:
         tile=TILE,
         note="element operations of the line sums alone at that add speed, one thread",
     )
+    return float(rate)
 
 
 def bench_stream(rng: np.random.Generator) -> None:

@@ -505,7 +505,7 @@ def kidnapped(
     """Time and distance to recover after a kidnapping, per localizer (sunny_slow query)."""
     from lgpr_eval.core.evaluation import run_comparison
     from localizers.particle_filter.filter import ParticleFilterConfig
-    from localizers.registry import LocalizerSettings, build_localizer
+    from localizers.registry import LocalizerSettings, available_localizers, build_localizer
 
     step = config.kidnap_frame_step
     m = cut_frames(runs["map"], np.arange(0, runs["map"].n_scans, step))
@@ -526,6 +526,14 @@ def kidnapped(
     locs = {
         k: build_localizer(n, m.scans, m.s, rng=rng, settings=st) for k, (n, st) in build.items()
     }
+    # Every other registered localizer (the hybrid, a user's) under its own name, raw
+    # descriptor, defaults, each with a generator of its own: spawning leaves ``rng``'s
+    # stream as it was, so the rows above do not depend on which others are registered.
+    for name in available_localizers():
+        if name not in {n for n, _ in build.values()}:
+            (own,) = rng.spawn(1)
+            settings = LocalizerSettings(descriptor="raw")
+            locs[name] = build_localizer(name, m.scans, m.s, rng=own, settings=settings)
     ka, kt = len(q.s) // 2, len(q.s) // 8
     res = run_comparison(
         m.scans,

@@ -54,7 +54,7 @@ def test_outputs_are_written(results, tmp_path) -> None:
     assert data["config"]["world_seeds"] == [0]
     assert data["runs"]["0/map"]["run_seed"] != data["runs"]["0/rainy"]["run_seed"]
     kid = data["seeds"]["0"]["kidnapped"]["localizers"]
-    assert set(kid) == {"sequence", "SeqSLAM", "PF 1D", "PF 2D"}
+    assert set(kid) == {"sequence", "SeqSLAM", "PF 1D", "PF 2D", "hybrid"}  # every registered one
 
 
 def test_each_seed_is_stored_and_a_rerun_resumes_from_it(tmp_path) -> None:
