@@ -2,10 +2,12 @@
 
 10,000-frame map of 400-value raw descriptors (``(4, 100)`` scans, 0.1 m apart),
 2,000 particles, the map of ``bench_localizers.py``'s ``stream_update_ms``.
-One hybrid update is: the filter's prediction, one NCC row of the centred
-query descriptor against the whole map (shared with the matcher), the
-streaming sequence matcher's line sums and top-K, the filter's weights,
-estimate and resampling, and the proposal. It includes ``update``'s input
+One hybrid update is: the filter's prediction and exact measurement of the
+map frames its particles touch, the matcher's similarity row of the centred
+query descriptor against the whole map (in the map's top ``row_dim`` principal
+directions, the default 256 of these 400 dimensions), the streaming sequence
+matcher's line sums and top-K, the filter's weights, estimate and resampling,
+and the proposal. It includes ``update``'s input
 checks and the (trivial) raw descriptor. Prints:
 
 - ``cpu``: CPU model, the SIMD extensions numpy dispatches to, cores;

@@ -12,12 +12,12 @@ from an unknown start, with one kidnapped query.
 from __future__ import annotations
 
 import json
+import zlib
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
-from numpy.typing import NDArray
 
 from lgpr_common import (
     ConfigTypeError,
@@ -28,6 +28,7 @@ from lgpr_common import (
     config_to_dict,
 )
 from lgpr_common.progress import progress_bar
+from lgpr_eval.core.protocols import Frames, cut_frames
 from lgpr_sim.run import Run
 
 
@@ -68,34 +69,11 @@ class EvaluationConfig(FromDictMixin):
             )
 
 
-@dataclass(frozen=True)
-class Frames:
-    """A run cut to every ``step``-th scan: scans ``(n, C, S)``, along-track position and
-    lateral offset of the array centre ``(n,)`` [m], odometry summed per frame ``(n, 2)``."""
-
-    scans: NDArray[np.float32]
-    s: NDArray[np.float64]
-    u: NDArray[np.float64]
-    odometry: NDArray[np.float64]
-    period_s: float
-
-
 def frames(run: Run, step: int) -> Frames:
-    """Every ``step``-th scan of ``run``, with the odometry between frames summed."""
-    idx = np.arange(0, run.n_scans, step)
-    scans = np.asarray(run.scans[idx], dtype=np.float32)
-    if run.scans.dtype == np.uint8:
-        scans = scans - np.float32(128.0)
-    su = run.array_su[idx]
-    if run.odometry is not None:
-        # Frame j sums the sweeps after frame j - 1 up to and including itself.
-        odometry = np.asarray(run.odometry)[: idx[-1] + 1]
-        odo = np.add.reduceat(odometry, np.maximum(idx - step + 1, 0), axis=0)
-        odo[0] = 0.0
-    else:
-        odo = np.zeros((len(idx), 2))
-    period = float(np.median(np.diff(run.t[idx]))) if len(idx) > 1 else 1.0
-    return Frames(scans, su[:, 0].copy(), su[:, 1].copy(), odo, period)
+    """Every ``step``-th scan of ``run``, with the odometry between frames summed
+    (:func:`lgpr_eval.core.protocols.cut_frames` at scans ``0, step, 2 step, ...``)."""
+    check_int("step", step, lo=1)
+    return cut_frames(run, np.arange(0, run.n_scans, step))
 
 
 #: Single-scan Recall@1 of the raw descriptor on GROUNDED, map on a sunny day (METHOD.md 2).
@@ -146,6 +124,14 @@ def evaluate_suite(
     jobs = [(q, m, None) for q, m in map_of.items()]
     if config.kidnap_query in map_of:
         jobs.append((config.kidnap_query, map_of[config.kidnap_query], "kidnap"))
+    # One generator per query, from one draw of ``rng`` and the query's name: a query's
+    # numbers depend on the seed and its own runs only, not on which queries come before
+    # it (their localizers' data-dependent draws) or whether they are there at all.
+    root = int(rng.integers(0, 2**63 - 1))
+    query_rngs = {
+        job: np.random.default_rng([root, zlib.crc32(f"{job[0]}/{job[2]}".encode())])
+        for job in jobs
+    }
     overall = progress_bar(jobs, progress=progress, default="compare", overall=True, unit="query")
     for query, map_name, mode in overall:
         m = frames(runs[map_name], config.frame_step)
@@ -162,7 +148,7 @@ def evaluate_suite(
             q.odometry,
             q.s,
             scan_period_s=q.period_s,
-            rng=rng,
+            rng=query_rngs[query, map_name, mode],
             tolerance_m=config.tolerance_m,
             kidnap_at=kidnap_at,
             kidnap_to=kidnap_to or 0,

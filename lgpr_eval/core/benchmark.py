@@ -556,9 +556,12 @@ def kidnapped(
     for name, lr in res.runs.items():
         mt = lr.metrics
         table[name] = {
-            "recovered": mt.recovery_frames is not None, "frames": mt.recovery_frames,
-            "scans": mt.recovery_scans, "seconds": mt.recovery_s, "metres": mt.recovery_m,
-        }  # fmt: skip
+            "recovered": mt.recovery_frames is not None,
+            "frames": mt.recovery_frames,
+            "scans": mt.recovery_scans,
+            "seconds": mt.recovery_s,
+            "metres": mt.recovery_m,
+        }
     return {
         "query": "sunny_slow",
         "frame_step_scans": step,

@@ -24,8 +24,8 @@ class HybridConfig(FromDictMixin):
     Attributes
     ----------
     particle_filter : ParticleFilterConfig
-        The filter that tracks and decides (1D: it shares one similarity row
-        per scan with the matcher).
+        The filter that tracks and decides (1D: one position per particle, as
+        the matcher's lines; with ``row_dim`` 0 it shares its exact row per scan).
     sequence : SequenceMatchConfig
         The streaming trajectory search whose candidates become proposals (causal).
     min_trust : float
@@ -99,7 +99,7 @@ class HybridConfig(FromDictMixin):
         if self.particle_filter.mode != "1d":
             raise ConfigError(
                 f"particle_filter.mode must be '1d' for the hybrid (the filter and the "
-                f"matcher share one similarity row per scan), got {self.particle_filter.mode!r}"
+                f"matcher both place the vehicle along the map), got {self.particle_filter.mode!r}"
             )
         if not self.sequence.causal:
             raise ConfigError("sequence.causal must be True: the hybrid streams (causal window)")

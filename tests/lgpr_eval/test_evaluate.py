@@ -63,6 +63,21 @@ def test_the_simulator_is_hard_where_the_field_is_hard(evaluation) -> None:
     assert pf["recall_at_1"] > 0.8  # same road, same lane, other speed: found
 
 
+def test_a_query_scores_the_same_alone_as_in_the_suite(suite, evaluation) -> None:
+    """Each query draws from its own generator (the seed and its name): dropping the other
+    queries, whose localizers draw data-dependently, changes none of its numbers."""
+    config = EvaluationConfig(frame_step=5, tolerance_m=2.0, kidnap_query="sunny_slow")
+    alone = evaluate_suite(
+        suite.runs, {"rainy": suite.map_of["rainy"]}, config, np.random.default_rng(0)
+    )
+    full = evaluation["table"]["queries"]["rainy"]["localizers"]
+    mine = alone["table"]["queries"]["rainy"]["localizers"]
+    for name, row in full.items():
+        assert {k: v for k, v in row.items() if not k.startswith("latency")} == {
+            k: v for k, v in mine[name].items() if not k.startswith("latency")
+        }
+
+
 def test_report_files(evaluation, tmp_path) -> None:
     paths = write_evaluation(evaluation, tmp_path)
     summary = json.loads(paths["summary"].read_text())
