@@ -132,6 +132,10 @@ def contrast_enhance(diff: NDArray, window: int) -> NDArray[np.float32]:
     return out.astype(np.float32)
 
 
+#: Peak working bytes of :func:`contrast_enhance` per matrix element (float64 copies, sums).
+_ENHANCE_BYTES_PER_ELEMENT = 64
+
+
 def seqslam_confidence(candidates: NDArray, scores: NDArray, exclusion: int) -> float:
     """Margin between the best score and the best one more than ``exclusion`` frames away."""
     candidates, scores = np.asarray(candidates), np.asarray(scores)
@@ -171,10 +175,21 @@ class SeqSLAMLocalizer(SequenceRowLocalizer):
         self._map_images = patch_normalise(map_scans, self.config)
 
     def similarity_rows(self, scans: NDArray[np.float32]) -> NDArray[np.float32]:
-        diff = l1_distance_matrix(
-            patch_normalise(scans, self.config), self._map_images, max_bytes=self.max_bytes
-        )
-        return -contrast_enhance(diff, self.config.contrast_window)
+        """Minus the contrast-enhanced L1 differences ``(n_q, n_map)``, in blocks of query
+        rows: the enhancement works in float64 with several temporaries per element
+        (about 10 GB at once for a 12,000 x 12,000 matrix), and each row is
+        independent, so the blocks give the same bytes within ``max_bytes``."""
+        images = patch_normalise(scans, self.config)
+        n_map = len(self._map_images)
+        out = np.empty((len(images), n_map), np.float32)
+        rows = max(1, self.max_bytes // (_ENHANCE_BYTES_PER_ELEMENT * max(n_map, 1)))
+        for r0 in range(0, len(images), rows):
+            diff = l1_distance_matrix(
+                images[r0 : r0 + rows], self._map_images, max_bytes=self.max_bytes
+            )
+            enhanced = contrast_enhance(diff, self.config.contrast_window)
+            np.negative(enhanced, out=out[r0 : r0 + rows])
+        return out
 
     def similarity_row(self, scan: NDArray[np.float32]) -> NDArray[np.float32]:
         return self.similarity_rows(scan[None])[0]

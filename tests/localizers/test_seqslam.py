@@ -12,6 +12,7 @@ from localizers.sequence.seqslam import (
     patch_normalise,
     seqslam_confidence,
 )
+from localizers.sequence.similarity import l1_distance_matrix
 
 
 @pytest.fixture
@@ -40,6 +41,18 @@ def test_contrast_enhancement_matches_naive_loop() -> None:
         for j in range(30):
             w = d[i, max(0, j - 5) : j + 6]
             assert out[i, j] == pytest.approx((d[i, j] - w.mean()) / w.std(), abs=1e-5)
+
+
+def test_similarity_rows_in_blocks_are_the_whole_matrix_bit_for_bit(world: dict) -> None:
+    """Blocks of query rows bound the enhancement's float64 memory and change no byte."""
+    cfg = SeqSLAMConfig()
+    loc = SeqSLAMLocalizer(world["map"], world["positions"], max_bytes=64 * 150 * 7)  # 7 rows
+    whole = -contrast_enhance(
+        l1_distance_matrix(patch_normalise(world["query"], cfg), loc._map_images),
+        cfg.contrast_window,
+    )
+    rows = loc.similarity_rows(world["query"])
+    assert rows.dtype == np.float32 and np.array_equal(rows, whole)
 
 
 def test_seqslam_finds_the_query(world: dict) -> None:
