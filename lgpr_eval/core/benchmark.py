@@ -253,7 +253,9 @@ def _runs(task: PairTask, names: tuple[str, ...]) -> dict[str, Any]:
 
 
 def evaluate_pair(task: PairTask) -> dict[str, Any]:
-    """The results of one pair (deterministic; see the module docstring).
+    """The results of one pair (deterministic; see the module docstring), computed with
+    one OpenBLAS thread (:mod:`lgpr_common.blas`: a product's last bits depend on the
+    thread count, and two workers with two threads each oversubscribe two cores).
 
     Returns
     -------
@@ -262,6 +264,13 @@ def evaluate_pair(task: PairTask) -> dict[str, Any]:
         plus ``"_map"`` (the protocol's map figures and chance levels). For
         ``"kidnapped"``: :func:`kidnapped`'s table.
     """
+    from lgpr_common.blas import blas_threads
+
+    with blas_threads(1):  # the same bits wherever the pair runs, and no oversubscription
+        return _evaluate_pair(task)
+
+
+def _evaluate_pair(task: PairTask) -> dict[str, Any]:
     config = task.config
     if task.protocol == "kidnapped":
         return kidnapped(config, _runs(task, ("map", "sunny_slow")), task.seed)
