@@ -426,7 +426,7 @@ def run_benchmark(
         progress=progress,
         default=f"benchmark ({'ray' if ray else 'local'})",
         overall=True,
-        total=round(sum(work) / 1e6, 3),
+        total=sum(work) / 1e6,
         unit="Mframe-pairs",
         bar_format="{l_bar}{bar}| {n:.1f}/{total:.1f} {unit} [{elapsed}<{remaining}]{postfix}",
     )
@@ -437,9 +437,10 @@ def run_benchmark(
     def done(i: int, res: Any) -> None:
         task = todo[i]
         results[i] = res
-        bar.update(round(work[i] / 1e6, 3))
-        bar.set_postfix_str(f"{len(finished)}/{len(frames)} seeds", refresh=False)
+        bar.update(work[i] / 1e6)  # unrounded: the bar ends exactly at its total
         left[task.seed] -= 1
+        done_seeds = len(finished) + (left[task.seed] == 0)
+        bar.set_postfix_str(f"{done_seeds}/{len(frames)} seeds", refresh=False)
         if left[task.seed]:
             return
         tasks = [t for t in todo if t.seed == task.seed]
