@@ -138,7 +138,16 @@ _LOCAL = {}  # per-process cache of runs (map runs shared by the points of one p
 
 
 def evaluate_point(point: Point) -> dict[str, Any]:
-    """Simulate one point's map and query and score its methods (deterministic)."""
+    """Simulate one point's map and query and score its methods (deterministic), with one
+    OpenBLAS thread, as the benchmark's pairs (:mod:`lgpr_common.blas`: the same bits
+    wherever the point runs, and no oversubscription of the cores by parallel points)."""
+    from lgpr_common.blas import blas_threads
+
+    with blas_threads(1):
+        return _evaluate_point(point)
+
+
+def _evaluate_point(point: Point) -> dict[str, Any]:
     from dataclasses import replace
 
     from lgpr_eval.core.methods import SimilarityCache, method_table

@@ -180,8 +180,11 @@ def plot_recall_curves(results: Results, protocol: str, path: Path) -> Path:
                 ],
                 axis=0,
             )
-            style = "-" if "seq" in method or "PF" in method or "SeqSLAM" in method else "--"
-            ax.plot(ks, curve, style, color=cmap[i], lw=1.3, label=method)
+            # single scans dashed, sequences thin, the streaming localizers (SeqSLAM, the
+            # particle filters, the hybrid, any other registered one) thick
+            single, seq = method.endswith(" single"), " seq " in method
+            style, lw = ("--", 1.3) if single else ("-", 1.3) if seq else ("-", 2.4)
+            ax.plot(ks, curve, style, color=cmap[i], lw=lw, label=method)
         chance = np.mean(
             [results["seeds"][s][protocol]["chance"]["frames"] for s in _seeds(results)], axis=0
         )
