@@ -61,47 +61,43 @@ def _libraries() -> list[ctypes.CDLL]:
     return libs
 
 
+def _get(lib: ctypes.CDLL) -> int | None:
+    fn = _function(lib, "get")
+    if fn is None:
+        return None
+    fn.restype = ctypes.c_int
+    return int(fn())
+
+
+def _set(lib: ctypes.CDLL, n: int) -> bool:
+    fn = _function(lib, "set")
+    if fn is None:
+        return False
+    fn.argtypes = [ctypes.c_int]
+    fn(n)
+    return True
+
+
 def get_blas_threads() -> list[int]:
     """The thread count of each OpenBLAS loaded here (empty if none was found)."""
-    counts = []
-    for lib in _libraries():
-        fn = _function(lib, "get")
-        if fn is not None:
-            fn.restype = ctypes.c_int
-            counts.append(int(fn()))
-    return counts
+    return [n for n in map(_get, _libraries()) if n is not None]
 
 
 def set_blas_threads(n: int) -> int:
     """Set every loaded OpenBLAS to ``n`` threads (>= 1); returns how many libraries were set."""
     if isinstance(n, bool) or not isinstance(n, int) or n < 1:
         raise ConfigError(f"BLAS threads must be an int >= 1, got {n!r}")
-    done = 0
-    for lib in _libraries():
-        fn = _function(lib, "set")
-        if fn is not None:
-            fn.argtypes = [ctypes.c_int]
-            fn(n)
-            done += 1
-    return done
+    return sum(_set(lib, n) for lib in _libraries())
 
 
 @contextlib.contextmanager
 def blas_threads(n: int) -> Iterator[None]:
     """Run the block with ``n`` OpenBLAS threads, then restore each library's own count."""
-    libs = _libraries()
-    before = []
-    for lib in libs:
-        get = _function(lib, "get")
-        if get is not None:
-            get.restype = ctypes.c_int
-            before.append((lib, int(get())))
+    before = [(lib, _get(lib)) for lib in _libraries()]
     set_blas_threads(n)
     try:
         yield
     finally:
         for lib, count in before:
-            fn = _function(lib, "set")
-            if fn is not None:
-                fn.argtypes = [ctypes.c_int]
-                fn(count)
+            if count is not None:
+                _set(lib, count)

@@ -147,6 +147,8 @@ class HybridLocalizer(Localizer):
         self.config = config if config is not None else HybridConfig()
         if not isinstance(self.config, HybridConfig):
             raise ConfigTypeError(f"config must be a HybridConfig, got {type(config).__name__}")
+        if descriptor is None:  # resolved once, for the row's dimension and the filter
+            descriptor = get_descriptor(self.config.particle_filter.descriptor)
         self.filter = ParticleFilterLocalizer(
             map_scans,
             map_positions,
@@ -175,15 +177,13 @@ class HybridLocalizer(Localizer):
         self._window_live: collections.deque[bool] = collections.deque(maxlen=dl)
         self._reset()
 
-    def _projected_rows(self, map_scans: NDArray, descriptor: Descriptor | None) -> bool:
-        """Whether ``row_dim`` asks for a projection (fewer dimensions than the descriptor's)."""
-        dim = self.config.row_dim
-        if dim == 0:
+    def _projected_rows(self, map_scans: NDArray, descriptor: Descriptor) -> bool:
+        """Whether ``row_dim`` asks for a projection (fewer dimensions than the descriptor's);
+        a bad descriptor or map is left to the filter to refuse by name."""
+        dim, shape = self.config.row_dim, np.shape(map_scans)
+        if dim == 0 or not isinstance(descriptor, Descriptor) or len(shape) != 3:
             return False
-        if descriptor is None:
-            descriptor = get_descriptor(self.config.particle_filter.descriptor)
-        shape = np.shape(map_scans)
-        return len(shape) == 3 and dim < descriptor.dim((int(shape[1]), int(shape[2])))
+        return dim < descriptor.dim((int(shape[1]), int(shape[2])))
 
     def _row(self) -> NDArray[np.float32]:
         """This frame's similarity row ``(n_map,)`` for the matcher: the filter's exact row,
