@@ -173,9 +173,18 @@ def full(args: argparse.Namespace, ctx: dict, target: dict) -> None:
         f"peak_rss_gb_{who}": round(resource.getrusage(r).ru_maxrss / 2**20, 2)
         for who, r in (("main", resource.RUSAGE_SELF), ("worker", resource.RUSAGE_CHILDREN))
     }
-    emit("benchmark_full_s", wall, "s", cpu_s=round(cpu, 1), map_length_m=FULL.map_length_m, **peak,
-         seeds=list(FULL.world_seeds), note="measured: simulation and every pair, 3 km x 3 seeds",
-         **target, **ctx)  # fmt: skip
+    emit(
+        "benchmark_full_s",
+        wall,
+        "s",
+        cpu_s=round(cpu, 1),
+        map_length_m=FULL.map_length_m,
+        **peak,
+        seeds=list(FULL.world_seeds),
+        note="measured: simulation and every pair, 3 km x 3 seeds",
+        **target,
+        **ctx,
+    )
 
 
 if __name__ == "__main__":

@@ -41,8 +41,13 @@ def rate_error(rate_hz: float) -> float:
     change = (LaneChange(at=100.0, to_lane=2),)
     runs = []
     for r in (rate_hz, 1000.0):
-        plan = DrivePlan(start_lane=1, speed=constant_speed(25.0, variation=0.0), wander_std=0.0,
-                         lane_changes=change, sim_rate_hz=r)  # fmt: skip
+        plan = DrivePlan(
+            start_lane=1,
+            speed=constant_speed(25.0, variation=0.0),
+            wander_std=0.0,
+            lane_changes=change,
+            sim_rate_hz=r,
+        )
         runs.append(simulate_drive(cfg, 4, 4.0, plan, np.random.default_rng(0)))
     a, b = runs
     a_d = a.distance[a.distance <= b.distance[-1]]  # where both drives exist
@@ -53,15 +58,32 @@ def rate_error(rate_hz: float) -> float:
 
 def main() -> None:
     for route in ("straight", "curved"):
-        emit("drive_steps_per_s", steps_per_s(route), "steps/s", route=route, route_m=1000,
-             lanes=4, sim_rate_hz=100, traffic=0, target=10_000)  # fmt: skip
+        emit(
+            "drive_steps_per_s",
+            steps_per_s(route),
+            "steps/s",
+            route=route,
+            route_m=1000,
+            lanes=4,
+            sim_rate_hz=100,
+            traffic=0,
+            target=10_000,
+        )
     emit("pose_error_100hz_vs_1khz", rate_error(100.0), "m", manoeuvre="lane change, 25 m/s")
     t0 = time.perf_counter()
     suite = build_standard_suite(WorldConfig(), np.random.default_rng(0), radar=RadarConfig())
     elapsed = time.perf_counter() - t0
     scans = sum(r.n_scans for r in suite.runs.values())
-    emit("suite_build_s", elapsed, "s", runs=len(suite.runs), scans=scans, route_m=1000,
-         lanes=4, samples=RadarConfig().samples)  # fmt: skip
+    emit(
+        "suite_build_s",
+        elapsed,
+        "s",
+        runs=len(suite.runs),
+        scans=scans,
+        route_m=1000,
+        lanes=4,
+        samples=RadarConfig().samples,
+    )
 
 
 if __name__ == "__main__":

@@ -110,8 +110,9 @@ def machine() -> dict[str, object]:
     model = "unknown"
     try:
         with open("/proc/cpuinfo") as f:
-            model = next((ln.split(":", 1)[1].strip() for ln in f if ln.startswith("model name")),
-                         model)  # fmt: skip
+            model = next(
+                (ln.split(":", 1)[1].strip() for ln in f if ln.startswith("model name")), model
+            )
     except OSError:
         pass
     try:
@@ -127,9 +128,12 @@ def machine() -> dict[str, object]:
         for _ in range(200):
             np.add(a, b, out=c)
         reps.append((time.perf_counter() - t0) / 200)
-    return {"cpu": model, "simd": simd,
-            "numpy_add_gelem_per_s": round(a.size / statistics.median(reps) / 1e9, 3),
-            "omp_num_threads": os.environ.get("OMP_NUM_THREADS", "unset")}  # fmt: skip
+    return {
+        "cpu": model,
+        "simd": simd,
+        "numpy_add_gelem_per_s": round(a.size / statistics.median(reps) / 1e9, 3),
+        "omp_num_threads": os.environ.get("OMP_NUM_THREADS", "unset"),
+    }
 
 
 def bench_active() -> None:
@@ -141,10 +145,17 @@ def bench_active() -> None:
     ms = sum_range_ms()
     cfg = env.unwrapped.config
     emit("sum_range_1e6_ms", ms, "ms", note="sum(range(10**6)); the target assumes 10 ms")
-    emit_rate("env_steps_per_s_with_localizer", figure, policy="IDLE", render=False,
-              localizer=cfg.localizer, n_particles=cfg.particle_filter.n_particles,
-              step_s=cfg.step_s, scaled_to_10ms_sum_range=round(figure["value"] * ms / 10.0),
-              **machine())  # fmt: skip
+    emit_rate(
+        "env_steps_per_s_with_localizer",
+        figure,
+        policy="IDLE",
+        render=False,
+        localizer=cfg.localizer,
+        n_particles=cfg.particle_filter.n_particles,
+        step_s=cfg.step_s,
+        scaled_to_10ms_sum_range=round(figure["value"] * ms / 10.0),
+        **machine(),
+    )
 
 
 def main() -> None:
@@ -156,18 +167,37 @@ def main() -> None:
     for seed in range(5):
         env.reset(seed=seed + 1)
     emit("env_reset_ms", 1e3 * (time.perf_counter() - t0) / 5, "ms", note="map cached")
-    emit_rate("env_steps_per_s", median_steps_per_s(env, 4000, "idle"),
-              policy="IDLE", traffic=0, render=False, localizer="none")  # fmt: skip
+    emit_rate(
+        "env_steps_per_s",
+        median_steps_per_s(env, 4000, "idle"),
+        policy="IDLE",
+        traffic=0,
+        render=False,
+        localizer="none",
+    )
     bench_active()
-    emit_rate("env_steps_per_s_random_actions", median_steps_per_s(env, 600, "random"),
-              policy="uniform random", traffic=0, render=False)  # fmt: skip
+    emit_rate(
+        "env_steps_per_s_random_actions",
+        median_steps_per_s(env, 600, "random"),
+        policy="uniform random",
+        traffic=0,
+        render=False,
+    )
     exact = gym.make(ENV_ID, pose_tolerance=0.0)
-    emit_rate("env_steps_per_s_random_actions_exact_pose",
-              median_steps_per_s(exact, 600, "random"), policy="uniform random",
-              traffic=0, render=False)  # fmt: skip
+    emit_rate(
+        "env_steps_per_s_random_actions_exact_pose",
+        median_steps_per_s(exact, 600, "random"),
+        policy="uniform random",
+        traffic=0,
+        render=False,
+    )
     seq = gym.make(ENV_ID, localizer="sequence")
-    emit_rate("env_steps_per_s_sequence_localizer", median_steps_per_s(seq, 600, "idle"),
-              policy="IDLE", localizer="sequence")  # fmt: skip
+    emit_rate(
+        "env_steps_per_s_sequence_localizer",
+        median_steps_per_s(seq, 600, "idle"),
+        policy="IDLE",
+        localizer="sequence",
+    )
     emit("env_render_ms", render_ms(), "ms/frame", note="step + rgb_array frame, 640x416")
 
 

@@ -110,15 +110,26 @@ def main() -> None:
     seq = SequenceLocalizer(map_scans, positions, "raw")
     rows = ncc_row_ms(seq, seq.descriptor.extract(query[WARM:]))
     row_ms, row_p10 = float(np.median(rows)), float(np.percentile(rows, 10))
-    emit("stream_ncc_row_ms", row_ms, "ms", n_map=N_MAP, descriptor_dim=400,
-         p10_ms=round(row_p10, 4), map_mb=round(seq._map_std.nbytes / 2**20, 1))  # fmt: skip
+    emit(
+        "stream_ncc_row_ms",
+        row_ms,
+        "ms",
+        n_map=N_MAP,
+        descriptor_dim=400,
+        p10_ms=round(row_p10, 4),
+        map_mb=round(seq._map_std.nbytes / 2**20, 1),
+    )
     seq.reset()
     for d in seq.descriptor.extract(query[:WARM]):
         seq.update_descriptor(d)
     seq_ms = timed_updates_seq(seq, seq.descriptor.extract(query[WARM:]))
     emit("stream_update_ms", float(np.median(seq_ms)), "ms", n_map=N_MAP, descriptor_dim=400)
-    context = {"n_map": N_MAP, "descriptor_dim": 400, "n_particles": N_PARTICLES,
-               "blas_threads": os.environ["OPENBLAS_NUM_THREADS"]}  # fmt: skip
+    context = {
+        "n_map": N_MAP,
+        "descriptor_dim": 400,
+        "n_particles": N_PARTICLES,
+        "blas_threads": os.environ["OPENBLAS_NUM_THREADS"],
+    }
     pf_cfg = ParticleFilterConfig(n_particles=N_PARTICLES)
     hybrid = HybridLocalizer(
         map_scans, positions, HybridConfig(particle_filter=pf_cfg), rng=np.random.default_rng(1)
@@ -136,9 +147,18 @@ def main() -> None:
             p95 = round(float(np.percentile(t, 95)), 4)
             p10 = float(np.percentile(t, 10))
             ratio, ratio_p10 = round(median / row_ms, 3), round(p10 / row_p10, 3)
-            emit(name, median, "ms", phase=phase, p95_ms=p95, p10_ms=round(p10, 4),
-                 ratio_to_ncc_row=ratio, p10_ratio_to_ncc_row=ratio_p10, target_ratio=2.3,
-                 **context)  # fmt: skip
+            emit(
+                name,
+                median,
+                "ms",
+                phase=phase,
+                p95_ms=p95,
+                p10_ms=round(p10, 4),
+                ratio_to_ncc_row=ratio,
+                p10_ratio_to_ncc_row=ratio_p10,
+                target_ratio=2.3,
+                **context,
+            )
 
 
 def timed_updates_seq(loc: SequenceLocalizer, desc: np.ndarray) -> np.ndarray:

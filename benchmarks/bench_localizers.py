@@ -105,8 +105,13 @@ def bench_ncc(rng: np.random.Generator) -> None:
 
 def bench_sequence(rng: np.random.Generator, quick: bool) -> None:
     cfg = SequenceMatchConfig(dl=10, v_min=0.6, v_max=1.4, v_step=0.1, top_k=15)
-    runs = ((10_000, 1, "float32"), (10_000, 2, "float32"), (10_000, 1, "fixed16"),
-            (10_000, 2, "fixed16"), (5000, 1, "float32"))  # fmt: skip
+    runs = (
+        (10_000, 1, "float32"),
+        (10_000, 2, "float32"),
+        (10_000, 1, "fixed16"),
+        (10_000, 2, "fixed16"),
+        (5000, 1, "float32"),
+    )
     big = rng.uniform(-1, 1, size=(10_000, 10_000)).astype(np.float32)
     found: dict[str, object] = {}
     for n, threads, precision in runs:
@@ -136,8 +141,13 @@ def bench_sequence(rng: np.random.Generator, quick: bool) -> None:
             same = exact.indices[:, 0] == fixed.indices[:, 0]
             step = FixedPoint.for_range(*value_range(big), cfg.dl).step
             err = np.abs(exact.scores[same, 0] - fixed.scores[same, 0]).max(initial=0.0) / step
-            emit("fixed16_top1_agreement", float(same.mean()), "fraction", queries=int(n),
-                 matrix="uniform [-1, 1] noise")  # fmt: skip
+            emit(
+                "fixed16_top1_agreement",
+                float(same.mean()),
+                "fraction",
+                queries=int(n),
+                matrix="uniform [-1, 1] noise",
+            )
             emit("fixed16_max_score_error_steps", float(err), "steps", step=step)
     s = big[:1000, :1000].copy()
     fast = best_time(lambda: match_sequences(s, cfg), 3)
@@ -229,8 +239,13 @@ def bench_gprhog(rng: np.random.Generator) -> None:
     scans = rng.normal(size=(1000, 11, 369)).astype(np.float32)
     desc = get_descriptor("gprHOG")
     t = times_of(lambda: desc.extract(scans), 3)
-    emit("gprhog_extract_ms_per_scan", float(np.median(t)) / len(scans) * 1e3, "ms",
-         n_scans=len(scans), min_s=round(min(t), 4))  # fmt: skip
+    emit(
+        "gprhog_extract_ms_per_scan",
+        float(np.median(t)) / len(scans) * 1e3,
+        "ms",
+        n_scans=len(scans),
+        min_s=round(min(t), 4),
+    )
 
 
 def main() -> None:

@@ -109,10 +109,13 @@ SLUSH = {"slush_mm": 3.0, "slush_conductivity": 2.0}
 NEW_FIELDS = {"slush_mm": 0.0, "spray_ringing": 0.0}
 #: Per preset: the runs timed against the preset with the new mechanisms off.
 MECHANISMS = {
-    "snowy": {"preset (spray ringing)": {}, "salted slush 3 mm alone": {**NEW_FIELDS, **SLUSH},
-              "spray ringing + slush": SLUSH},
+    "snowy": {
+        "preset (spray ringing)": {},
+        "salted slush 3 mm alone": {**NEW_FIELDS, **SLUSH},
+        "spray ringing + slush": SLUSH,
+    },
     "rainy": {"preset (spray ringing)": {}},
-}  # fmt: skip
+}
 
 
 def mechanism_costs() -> None:
@@ -131,8 +134,12 @@ def mechanism_costs() -> None:
         off = rate(get_weather(base, **NEW_FIELDS))
         emit(f"scans_per_cpu_s [{base}, new mechanisms off]", off, "scans/CPU-s", cores_used=1)
         for name, changes in cases.items():
-            emit(f"mechanism_cost [{base}, {name}]", rate(get_weather(base, **changes)) / off,
-                 "x (CPU speed vs off)", cores_used=1)  # fmt: skip
+            emit(
+                f"mechanism_cost [{base}, {name}]",
+                rate(get_weather(base, **changes)) / off,
+                "x (CPU speed vs off)",
+                cores_used=1,
+            )
 
 
 def _cpu_timed(fn) -> float:

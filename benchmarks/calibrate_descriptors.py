@@ -43,13 +43,25 @@ KS = (1, 5, 15)
 PROTOCOL = "paper (every 20th scan a frame, +-5 frames), single scan"
 #: The paper's Table II (GROUNDED, map on a sunny day): R@1, R@5, R@15.
 FIELD = {
-    "raw": {"sunny": (0.78, 0.90, 0.96), "snowy": (0.15, 0.31, 0.47),
-            "rainy": (0.17, 0.43, 0.69), "other_lane": (0.08, 0.28, 0.58)},
-    "gprHOG": {"sunny": (0.76, 0.88, 0.96), "snowy": (0.09, 0.23, 0.43),
-               "rainy": (0.16, 0.41, 0.72), "other_lane": (0.08, 0.29, 0.57)},
-    "HOVPS": {"sunny": (0.75, 0.88, 0.94), "snowy": (0.06, 0.18, 0.35),
-              "rainy": (0.17, 0.40, 0.56), "other_lane": (0.07, 0.30, 0.59)},
-}  # fmt: skip
+    "raw": {
+        "sunny": (0.78, 0.90, 0.96),
+        "snowy": (0.15, 0.31, 0.47),
+        "rainy": (0.17, 0.43, 0.69),
+        "other_lane": (0.08, 0.28, 0.58),
+    },
+    "gprHOG": {
+        "sunny": (0.76, 0.88, 0.96),
+        "snowy": (0.09, 0.23, 0.43),
+        "rainy": (0.16, 0.41, 0.72),
+        "other_lane": (0.08, 0.29, 0.57),
+    },
+    "HOVPS": {
+        "sunny": (0.75, 0.88, 0.94),
+        "snowy": (0.06, 0.18, 0.35),
+        "rainy": (0.17, 0.40, 0.56),
+        "other_lane": (0.07, 0.30, 0.59),
+    },
+}
 
 
 def recall_figures(
@@ -111,13 +123,19 @@ def main() -> None:
     parser.add_argument("--queries", nargs="+", default=list(QUERIES), choices=list(QUERIES))
     parser.add_argument("--descriptors", nargs="+", default=list(DESCRIPTORS))
     parser.add_argument(
-        "--set", nargs="*", default=[], metavar="QUERY.FIELD=VALUE",
+        "--set",
+        nargs="*",
+        default=[],
+        metavar="QUERY.FIELD=VALUE",
         help="change a weather field of one query (exploration only; presets are the result)",
-    )  # fmt: skip
+    )
     parser.add_argument(
-        "--radar", nargs="*", default=[], metavar="FIELD=VALUE",
+        "--radar",
+        nargs="*",
+        default=[],
+        metavar="FIELD=VALUE",
         help="change a RadarConfig field for every run (exploration only)",
-    )  # fmt: skip
+    )
     parser.add_argument(
         "--seq", action="store_true", help="also sequence matching, dl 10 (not calibrated on)"
     )
@@ -128,8 +146,13 @@ def main() -> None:
         target, value = item.split("=", 1)
         query, field = target.split(".", 1)
         changes.setdefault(query, {})[field] = float(value)
-    context = {"protocol": PROTOCOL, "length_m": args.length, "cores": os.cpu_count(),
-               "radar": radar_changes, "set": changes}  # fmt: skip
+    context = {
+        "protocol": PROTOCOL,
+        "length_m": args.length,
+        "cores": os.cpu_count(),
+        "radar": radar_changes,
+        "set": changes,
+    }
     table: dict[tuple[str, str], list[tuple[int, list[float]]]] = {}
     t0 = time.perf_counter()
     for seed in tqdm(args.seeds, desc="seeds"):
@@ -147,9 +170,18 @@ def main() -> None:
             for desc, values in per.items():
                 table.setdefault((query, desc), []).append((seed, values))
                 for k, v in zip(KS, values, strict=True):
-                    print(json.dumps({"name": f"{query}_{desc}_R@{k}", "seed": seed,
-                                      "value": round(v, 3), "unit": f"Recall@{k}",
-                                      "tuning_seed": seed in args.tuning, **context}))  # fmt: skip
+                    print(
+                        json.dumps(
+                            {
+                                "name": f"{query}_{desc}_R@{k}",
+                                "seed": seed,
+                                "value": round(v, 3),
+                                "unit": f"Recall@{k}",
+                                "tuning_seed": seed in args.tuning,
+                                **context,
+                            }
+                        )
+                    )
     for (query, desc), vals in table.items():
         for i, k in enumerate(KS):
             for split, keep in (("tuning", True), ("held_out", False), ("all", None)):
@@ -157,14 +189,28 @@ def main() -> None:
                 if not v:
                     continue
                 field = FIELD.get(desc, {}).get(query)
-                print(json.dumps({
-                    "name": f"{query}_{desc}_R@{k}_{split}", "value": round(float(np.mean(v)), 3),
-                    "min": round(min(v), 3), "max": round(max(v), 3), "n_seeds": len(v),
-                    "seeds": [s for s, _ in vals if keep is None or (s in args.tuning) == keep],
-                    "unit": f"Recall@{k}", "field": field[i] if field else None, **context,
-                }))  # fmt: skip
-    print(json.dumps({"name": "wall_s", "value": round(time.perf_counter() - t0, 1),
-                      "unit": "s", **context}))  # fmt: skip
+                print(
+                    json.dumps(
+                        {
+                            "name": f"{query}_{desc}_R@{k}_{split}",
+                            "value": round(float(np.mean(v)), 3),
+                            "min": round(min(v), 3),
+                            "max": round(max(v), 3),
+                            "n_seeds": len(v),
+                            "seeds": [
+                                s for s, _ in vals if keep is None or (s in args.tuning) == keep
+                            ],
+                            "unit": f"Recall@{k}",
+                            "field": field[i] if field else None,
+                            **context,
+                        }
+                    )
+                )
+    print(
+        json.dumps(
+            {"name": "wall_s", "value": round(time.perf_counter() - t0, 1), "unit": "s", **context}
+        )
+    )
 
 
 if __name__ == "__main__":

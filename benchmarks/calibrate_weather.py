@@ -89,9 +89,12 @@ def main() -> None:
     parser.add_argument("--speed", type=float, default=20.0, help="driving speed [m/s]")
     parser.add_argument("--queries", nargs="+", default=list(QUERIES), choices=list(QUERIES))
     parser.add_argument(
-        "--set", nargs="*", default=[], metavar="QUERY.FIELD=VALUE",
+        "--set",
+        nargs="*",
+        default=[],
+        metavar="QUERY.FIELD=VALUE",
         help="change a weather field of one query (exploration only; presets are the result)",
-    )  # fmt: skip
+    )
     args = parser.parse_args()
     changes: dict[str, dict] = {}
     for item in args.set:
@@ -105,21 +108,38 @@ def main() -> None:
         ).items():
             for fig, value in figs.items():
                 table.setdefault(query, {}).setdefault(fig, []).append((seed, value))
-                print(json.dumps({"name": f"{query}_{fig}", "seed": seed, "value": round(value, 3),
-                                  "unit": "Recall@1", "protocol": PROTOCOL,
-                                  "tuning_seed": seed in args.tuning}))  # fmt: skip
+                print(
+                    json.dumps(
+                        {
+                            "name": f"{query}_{fig}",
+                            "seed": seed,
+                            "value": round(value, 3),
+                            "unit": "Recall@1",
+                            "protocol": PROTOCOL,
+                            "tuning_seed": seed in args.tuning,
+                        }
+                    )
+                )
     for query, figs in table.items():
         for fig, vals in figs.items():
             for split, keep in (("tuning", True), ("validation", False), ("all", None)):
                 v = [x for s, x in vals if keep is None or (s in args.tuning) == keep]
                 if not v:
                     continue
-                print(json.dumps({
-                    "name": f"{query}_{fig}_{split}", "value": round(float(np.mean(v)), 3),
-                    "min": round(min(v), 3), "max": round(max(v), 3), "n_seeds": len(v),
-                    "unit": "Recall@1", "protocol": PROTOCOL,
-                    "field": PAPER_RAW_RECALL.get(query) if fig == "single" else None,
-                }))  # fmt: skip
+                print(
+                    json.dumps(
+                        {
+                            "name": f"{query}_{fig}_{split}",
+                            "value": round(float(np.mean(v)), 3),
+                            "min": round(min(v), 3),
+                            "max": round(max(v), 3),
+                            "n_seeds": len(v),
+                            "unit": "Recall@1",
+                            "protocol": PROTOCOL,
+                            "field": PAPER_RAW_RECALL.get(query) if fig == "single" else None,
+                        }
+                    )
+                )
 
 
 if __name__ == "__main__":

@@ -41,8 +41,19 @@ def emit(name: str, value: float, unit: str, **context: object) -> None:
 def run_tree(tree: Path, out: Path, args: argparse.Namespace) -> float:
     """``lgpr-sim benchmark`` of ``tree`` into ``out``; its wall time [s]."""
     env = dict(os.environ, PYTHONPATH=str(tree), MPLBACKEND="Agg")
-    cmd = [sys.executable, "-m", "lgpr_eval.cli", "benchmark", "--length", str(args.length),
-           "--seeds", *map(str, args.seeds), "--out", str(out), "--no-progress"]  # fmt: skip
+    cmd = [
+        sys.executable,
+        "-m",
+        "lgpr_eval.cli",
+        "benchmark",
+        "--length",
+        str(args.length),
+        "--seeds",
+        *map(str, args.seeds),
+        "--out",
+        str(out),
+        "--no-progress",
+    ]
     t0 = time.perf_counter()
     subprocess.run(cmd, env=env, cwd=tempfile.gettempdir(), check=True, capture_output=True)
     return time.perf_counter() - t0
@@ -78,17 +89,21 @@ def main() -> None:
     parser.add_argument("--length", type=float, default=120.0, help="map length [m]")
     parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1], help="world seeds")
     parser.add_argument(
-        "--except-rows", nargs="+", default=[], metavar="LABEL",
+        "--except-rows",
+        nargs="+",
+        default=[],
+        metavar="LABEL",
         help="also compare without these rows (methods whose arithmetic changed on purpose)",
-    )  # fmt: skip
+    )
     args = parser.parse_args()
     with tempfile.TemporaryDirectory() as tmp:
         base = Path(tmp) / "baseline"
         base.mkdir()
         archive = subprocess.run(
             ["git", "-C", str(ROOT), "archive", args.baseline],
-            capture_output=True, check=True,
-        )  # fmt: skip
+            capture_output=True,
+            check=True,
+        )
         subprocess.run(["tar", "-x", "-C", str(base)], input=archive.stdout, check=True)
         trees = {"baseline": base, "working tree": ROOT}
         outs = {name: Path(tmp) / f"out_{i}" for i, name in enumerate(trees)}

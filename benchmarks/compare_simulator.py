@@ -64,8 +64,12 @@ def run_tree(tree: Path, reps: int, weathers: str) -> dict:
     env = dict(os.environ, PYTHONPATH=str(tree))
     done = subprocess.run(
         [sys.executable, "-c", CHILD, str(reps), weathers],
-        env=env, capture_output=True, text=True, check=True, cwd=tempfile.gettempdir(),
-    )  # fmt: skip
+        env=env,
+        capture_output=True,
+        text=True,
+        check=True,
+        cwd=tempfile.gettempdir(),
+    )
     return json.loads(done.stdout)
 
 
@@ -75,17 +79,19 @@ def main() -> None:
     parser.add_argument("--passes", type=int, default=4, help="processes per tree (alternating)")
     parser.add_argument("--reps", type=int, default=3, help="timed 1 km runs per process")
     parser.add_argument(
-        "--weathers", default="sunny,rainy,snowy,wet_table",
+        "--weathers",
+        default="sunny,rainy,snowy,wet_table",
         help="comma-separated presets rendered for the byte check (wet_table: rainy, table 1.5 m)",
-    )  # fmt: skip
+    )
     args = parser.parse_args()
     if args.passes < 1 or args.reps < 1:
         parser.error(f"--passes and --reps must be >= 1, got {args.passes} and {args.reps}")
     with tempfile.TemporaryDirectory() as tmp:
         archive = subprocess.run(
             ["git", "-C", str(ROOT), "archive", args.baseline, "lgpr_sim", "lgpr_common"],
-            capture_output=True, check=True,
-        )  # fmt: skip
+            capture_output=True,
+            check=True,
+        )
         subprocess.run(["tar", "-x", "-C", tmp], input=archive.stdout, check=True)
         trees = {"baseline": Path(tmp), "working tree": ROOT}
         results: dict[str, list] = {name: [] for name in trees}

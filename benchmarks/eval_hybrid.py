@@ -185,9 +185,15 @@ def evaluate_world(seed: int, args: argparse.Namespace) -> list[dict]:
                     scans, odo, true, jump = k.scans, k.odometry, k.true_positions, k.jump_m
                 t0 = time.perf_counter()
                 res = run(loc, scans, odo, start, rng)
-                row = {"localizer": name, "seed": seed, "query": query, "protocol": protocol,
-                       "frames": len(true), "jump_m": round(jump, 1),
-                       "seconds": round(time.perf_counter() - t0, 2)}  # fmt: skip
+                row = {
+                    "localizer": name,
+                    "seed": seed,
+                    "query": query,
+                    "protocol": protocol,
+                    "frames": len(true),
+                    "jump_m": round(jump, 1),
+                    "seconds": round(time.perf_counter() - t0, 2),
+                }
                 row |= score(protocol, res, true, odo, at)
                 print(json.dumps(row), flush=True)
                 rows.append(row)
@@ -201,8 +207,13 @@ def summarise(rows: list[dict]) -> list[dict]:
     for key3 in keys:
         name, query, protocol = key3
         sel = [r for r in rows if (r["localizer"], r["query"], r["protocol"]) == key3]
-        line = {"name": "hybrid_eval", "localizer": name, "query": query, "protocol": protocol,
-                "seeds": [r["seed"] for r in sel]}  # fmt: skip
+        line = {
+            "name": "hybrid_eval",
+            "localizer": name,
+            "query": query,
+            "protocol": protocol,
+            "seeds": [r["seed"] for r in sel],
+        }
         for key in sel[0]:
             if key in ("localizer", "seed", "query", "protocol", "frames", "jump_m", "seconds"):
                 continue
@@ -242,13 +253,31 @@ def table(summary: list[dict], protocol: str, keys: list[str]) -> str:
 
 
 TABLE_KEYS = {
-    "truth": ["r_at_1", "median_error_m", "p95_error_m", "p95_bound_ratio",
-              "coverage_confident", "false_conf_rate", "unconfident_when_wrong"],
-    "unknown": ["first_fix_frames", "first_fix_correct", "false_fixes", "coverage_confident",
-                "false_conf_rate", "unconfident_when_wrong"],
-    "kidnap": ["recovery_frames", "recovery_m", "longest_wrong_confident",
-               "false_conf_rate", "unconfident_when_wrong"],
-}  # fmt: skip
+    "truth": [
+        "r_at_1",
+        "median_error_m",
+        "p95_error_m",
+        "p95_bound_ratio",
+        "coverage_confident",
+        "false_conf_rate",
+        "unconfident_when_wrong",
+    ],
+    "unknown": [
+        "first_fix_frames",
+        "first_fix_correct",
+        "false_fixes",
+        "coverage_confident",
+        "false_conf_rate",
+        "unconfident_when_wrong",
+    ],
+    "kidnap": [
+        "recovery_frames",
+        "recovery_m",
+        "longest_wrong_confident",
+        "false_conf_rate",
+        "unconfident_when_wrong",
+    ],
+}
 
 
 def main() -> None:

@@ -183,8 +183,17 @@ def section_rerank(seed: int, data: dict[str, Frames]) -> None:
         sim = sim_of(data[qname], data["map"])
         for length in LENGTHS:
             for name, cands, extra in rerank_variants(sim, length):
-                report("rerank", name, weather, seed, cands, data[qname], data["map"],
-                       L=length, **extra)  # fmt: skip
+                report(
+                    "rerank",
+                    name,
+                    weather,
+                    seed,
+                    cands,
+                    data[qname],
+                    data["map"],
+                    L=length,
+                    **extra,
+                )
 
 
 def section_adaptive(seed: int, data: dict[str, Frames]) -> None:
@@ -192,12 +201,25 @@ def section_adaptive(seed: int, data: dict[str, Frames]) -> None:
         sim = sim_of(data[qname], data["map"])
         res = adaptive_match(sim, AdaptiveConfig())
         idx, _, diag = rerank_matches(
-            res.indices, res.scores, RerankConfig(), speeds=res.speeds,
-            distinctness=res.distinctness, diagnostics=True,
-        )  # fmt: skip
+            res.indices,
+            res.scores,
+            RerankConfig(),
+            speeds=res.speeds,
+            distinctness=res.distinctness,
+            diagnostics=True,
+        )
         mean_l = round(float(res.lengths.mean()), 2)
-        report("adaptive", "adaptive_L", weather, seed, idx, data[qname], data["map"],
-               mean_L=mean_l, gate_firings=diag.gate_firings)  # fmt: skip
+        report(
+            "adaptive",
+            "adaptive_L",
+            weather,
+            seed,
+            idx,
+            data[qname],
+            data["map"],
+            mean_L=mean_l,
+            gate_firings=diag.gate_firings,
+        )
 
 
 def section_shift(seed: int, data: dict[str, Frames]) -> None:
@@ -205,13 +227,12 @@ def section_shift(seed: int, data: dict[str, Frames]) -> None:
         for shift in (0, 2, 4):
             sim = sim_of(data[qname], data["map"], shift=shift)
             cands = np.argsort(-sim, axis=1, kind="stable")[:, :15]
-            report("shift_single", f"shift{shift}", weather, seed, cands, data[qname],
-                   data["map"])  # fmt: skip
+            report("shift_single", f"shift{shift}", weather, seed, cands, data[qname], data["map"])
             m = match_sequences(sim, SequenceMatchConfig(dl=10))
-            idx, _ = rerank_matches(m.indices, m.scores, RerankConfig(), speeds=m.speeds,
-                                    distinctness=m.distinctness)  # fmt: skip
-            report("shift_seq", f"shift{shift}", weather, seed, idx, data[qname], data["map"],
-                   L=10)  # fmt: skip
+            idx, _ = rerank_matches(
+                m.indices, m.scores, RerankConfig(), speeds=m.speeds, distinctness=m.distinctness
+            )
+            report("shift_seq", f"shift{shift}", weather, seed, idx, data[qname], data["map"], L=10)
 
 
 def section_descriptors(seed: int, data: dict[str, Frames]) -> None:
@@ -219,12 +240,31 @@ def section_descriptors(seed: int, data: dict[str, Frames]) -> None:
         for weather, qname in QUERIES.items():
             sim = sim_of(data[qname], data["map"], descriptor)
             m = match_sequences(sim, SequenceMatchConfig(dl=10))
-            idx, _ = rerank_matches(m.indices, m.scores, RerankConfig(), speeds=m.speeds,
-                                    distinctness=m.distinctness)  # fmt: skip
-            report("descriptor_seq", descriptor, weather, seed, m.indices, data[qname],
-                   data["map"], L=10, rerank="none")  # fmt: skip
-            report("descriptor_seq", descriptor, weather, seed, idx, data[qname],
-                   data["map"], L=10, rerank="default")  # fmt: skip
+            idx, _ = rerank_matches(
+                m.indices, m.scores, RerankConfig(), speeds=m.speeds, distinctness=m.distinctness
+            )
+            report(
+                "descriptor_seq",
+                descriptor,
+                weather,
+                seed,
+                m.indices,
+                data[qname],
+                data["map"],
+                L=10,
+                rerank="none",
+            )
+            report(
+                "descriptor_seq",
+                descriptor,
+                weather,
+                seed,
+                idx,
+                data[qname],
+                data["map"],
+                L=10,
+                rerank="default",
+            )
 
 
 def section_confidence(seed: int, data: dict[str, Frames]) -> None:
@@ -242,10 +282,17 @@ def section_confidence(seed: int, data: dict[str, Frames]) -> None:
         hit = np.abs(np.array([e.index for e in est]) - truth) <= PAPER_TOLERANCE_FRAMES
         precision = float(hit[conf].mean()) if conf.any() else None
         emit("confident_fraction", conf.mean(), "fraction", weather=weather, seed=seed, L=10)
-        emit("confident_precision", precision, "recall", weather=weather, seed=seed, L=10,
-             recall_all=round(float(hit.mean()), 4),
-             chance=round(chance_recall(len(m.s), 1, PAPER_TOLERANCE_FRAMES), 4),
-             protocol="paper (every 20th scan, +-5 frames)")  # fmt: skip
+        emit(
+            "confident_precision",
+            precision,
+            "recall",
+            weather=weather,
+            seed=seed,
+            L=10,
+            recall_all=round(float(hit.mean()), 4),
+            chance=round(chance_recall(len(m.s), 1, PAPER_TOLERANCE_FRAMES), 4),
+            protocol="paper (every 20th scan, +-5 frames)",
+        )
 
 
 def section_precision(seed: int, data: dict[str, Frames]) -> None:
@@ -257,14 +304,34 @@ def section_precision(seed: int, data: dict[str, Frames]) -> None:
                 m = found[precision] = match_sequences(
                     sim, SequenceMatchConfig(dl=length, precision=precision)
                 )
-                idx, _ = rerank_matches(m.indices, m.scores, RerankConfig(), speeds=m.speeds,
-                                        distinctness=m.distinctness)  # fmt: skip
+                idx, _ = rerank_matches(
+                    m.indices,
+                    m.scores,
+                    RerankConfig(),
+                    speeds=m.speeds,
+                    distinctness=m.distinctness,
+                )
                 for rerank, cands in (("none", m.indices), ("default", idx)):
-                    report("precision", precision, weather, seed, cands, data[qname],
-                           data["map"], L=length, rerank=rerank)  # fmt: skip
+                    report(
+                        "precision",
+                        precision,
+                        weather,
+                        seed,
+                        cands,
+                        data[qname],
+                        data["map"],
+                        L=length,
+                        rerank=rerank,
+                    )
             same = found["float32"].indices[:, 0] == found["fixed16"].indices[:, 0]
-            emit("precision_top1_agreement", same.mean(), "fraction", weather=weather,
-                 seed=seed, L=length)  # fmt: skip
+            emit(
+                "precision_top1_agreement",
+                same.mean(),
+                "fraction",
+                weather=weather,
+                seed=seed,
+                L=length,
+            )
 
 
 SECTIONS = {
@@ -303,8 +370,12 @@ def summarise(path: Path) -> str:
             key = (r["name"].split("_R@")[0], r["variant"], r.get("L", "-"), r["weather"])
             firings.setdefault(key, []).append(r["gate_firings"])
     for section in dict.fromkeys(k[0] for k in groups):
-        out += [f"### {section}", "", "| variant | L | rerank | weather | R@1 | R@5 | R@15 | "
-                "gate firings (per seed) |", "|---|---|---|---|---|---|---|---|"]  # fmt: skip
+        out += [
+            f"### {section}",
+            "",
+            "| variant | L | rerank | weather | R@1 | R@5 | R@15 | gate firings (per seed) |",
+            "|---|---|---|---|---|---|---|---|",
+        ]
         keys = sorted(
             {k[1:5] for k in groups if k[0] == section}, key=lambda x: (x[3], str(x[1]), x[0])
         )
@@ -314,8 +385,11 @@ def summarise(path: Path) -> str:
                 v = groups.get((section, variant, length, rerank, weather, k))
                 cells.append(f"{np.mean(v):.3f}" if v else "-")
             fire = firings.get((section, variant, length, weather), "")
-            out.append(f"| {variant} | {length} | {rerank} | {weather} | " + " | ".join(cells)
-                       + f" | {fire} |")  # fmt: skip
+            out.append(
+                f"| {variant} | {length} | {rerank} | {weather} | "
+                + " | ".join(cells)
+                + f" | {fire} |"
+            )
         out.append("")
     return "\n".join(out)
 

@@ -72,14 +72,23 @@ def main() -> None:
             base_figs = mean
         for d in DESCRIPTORS:
             for i, k in enumerate(KS[:2]):
-                print(json.dumps({
-                    "name": f"{args.base_weather}: {name}: {d} R@{k}",
-                    "value": round(float(mean[d][i]), 3), "unit": f"Recall@{k}",
-                    "base": round(float(base_figs[d][i]), 3),
-                    "chance": round(float(mean["chance"][i]), 3), "seeds": args.seeds,
-                    "length_m": args.length, "protocol": PROTOCOL,
-                    "weather_changes": weather, "radar_changes": radar,
-                }), flush=True)  # fmt: skip
+                print(
+                    json.dumps(
+                        {
+                            "name": f"{args.base_weather}: {name}: {d} R@{k}",
+                            "value": round(float(mean[d][i]), 3),
+                            "unit": f"Recall@{k}",
+                            "base": round(float(base_figs[d][i]), 3),
+                            "chance": round(float(mean["chance"][i]), 3),
+                            "seeds": args.seeds,
+                            "length_m": args.length,
+                            "protocol": PROTOCOL,
+                            "weather_changes": weather,
+                            "radar_changes": radar,
+                        }
+                    ),
+                    flush=True,
+                )
 
 
 if __name__ == "__main__":

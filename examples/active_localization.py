@@ -66,12 +66,26 @@ def train_ppo(args: argparse.Namespace) -> tuple[object, list[tuple[int, float]]
     from stable_baselines3 import PPO
     from stable_baselines3.common.monitor import Monitor
 
-    env = make_env(args.env_id, args.small, world_seed=args.train_world_seed,
-                   n_worlds=args.train_worlds)  # fmt: skip
+    env = make_env(
+        args.env_id, args.small, world_seed=args.train_world_seed, n_worlds=args.train_worlds
+    )
     env = Monitor(env)
-    model = PPO("MlpPolicy", env, n_steps=args.n_steps, batch_size=256, n_epochs=10,
-                learning_rate=3e-4, gamma=0.99, gae_lambda=0.95, ent_coef=0.01,
-                seed=args.seed, device="cpu", verbose=0)  # fmt: skip
+    lr = args.learning_rate
+    schedule = (lambda remaining: lr * remaining) if args.lr_decay else lr
+    model = PPO(
+        "MlpPolicy",
+        env,
+        n_steps=args.n_steps,
+        batch_size=args.batch_size,
+        n_epochs=10,
+        learning_rate=schedule,
+        gamma=args.gamma,
+        gae_lambda=0.95,
+        ent_coef=args.ent_coef,
+        seed=args.seed,
+        device="cpu",
+        verbose=0,
+    )
     t0 = time.perf_counter()
     model.learn(total_timesteps=args.timesteps, progress_bar=False)
     print(f"PPO: {args.timesteps} timesteps in {time.perf_counter() - t0:.0f} s", flush=True)
@@ -118,8 +132,9 @@ def plot_learning_curve(curve: list[tuple[int, float]], summaries: dict, path: P
         ax.plot(t[w - 1 :], smooth, color="C0", lw=2, label=f"PPO training (mean of {w})")
     colours = {"random": "C3", "keep lane": "C7", "heuristic": "C2", "PPO": "C0"}
     for name, s in summaries.items():
-        ax.axhline(s["ret_mean"], ls="--", color=colours.get(name, "k"),
-                   label=f"{name}: evaluation worlds")  # fmt: skip
+        ax.axhline(
+            s["ret_mean"], ls="--", color=colours.get(name, "k"), label=f"{name}: evaluation worlds"
+        )
     ax.set_xlabel("training timesteps (env steps, 0.1 s each)")
     ax.set_ylabel("episode return")
     ax.set_title("PPO on LGPRActiveLocalization-v0 (training worlds) vs held-out evaluation")
@@ -139,8 +154,9 @@ def plot_episode(episodes: dict[str, EpisodeResult], lane_width: float, path: Pa
         axes[0].plot(tr["s"], -tr["lane_u"] / lane_width, color=c, label=f"{name} (car)")
         axes[1].plot(tr["s"], tr["speed"], color=c, label=name)
         axes[2].plot(tr["s"], np.abs(tr["error"]), color=c, label=name)
-        axes[3].plot(tr["s"], tr["confident"] + 0.04 * i, color=c, drawstyle="steps-post",
-                     label=name)  # fmt: skip
+        axes[3].plot(
+            tr["s"], tr["confident"] + 0.04 * i, color=c, drawstyle="steps-post", label=name
+        )
     tr = next(iter(episodes.values())).trace
     axes[0].plot(tr["s"], tr["mapped_lane"], "k:", lw=2, label="mapped lane")
     axes[0].set_ylabel("lane")
@@ -153,8 +169,9 @@ def plot_episode(episodes: dict[str, EpisodeResult], lane_width: float, path: Pa
     axes[3].set_yticks([0, 1], ["no", "yes"])
     axes[3].set_xlabel("true route position [m]")
     first = next(iter(episodes.values()))
-    axes[0].set_title(f"One evaluation episode (world seed {first.world_seed}, "
-                      f"episode {first.episode})")  # fmt: skip
+    axes[0].set_title(
+        f"One evaluation episode (world seed {first.world_seed}, episode {first.episode})"
+    )
     for ax in axes:
         ax.grid(alpha=0.3)
         ax.legend(fontsize=7, loc="upper right")
@@ -168,6 +185,11 @@ def main() -> None:
     p.add_argument("--env-id", default=ENV_ID)
     p.add_argument("--timesteps", type=int, default=80_000, help="PPO timesteps (0: no PPO)")
     p.add_argument("--n-steps", type=int, default=2048, help="PPO rollout length")
+    p.add_argument("--batch-size", type=int, default=256, help="PPO minibatch size")
+    p.add_argument("--learning-rate", type=float, default=3e-4, help="PPO learning rate")
+    p.add_argument("--lr-decay", action="store_true", help="decay the learning rate linearly to 0")
+    p.add_argument("--gamma", type=float, default=0.99, help="PPO discount")
+    p.add_argument("--ent-coef", type=float, default=0.01, help="PPO entropy coefficient")
     p.add_argument("--train-world-seed", type=int, default=0)
     p.add_argument("--train-worlds", type=int, default=16)
     p.add_argument("--eval-world-seed", type=int, default=1000)
@@ -179,8 +201,9 @@ def main() -> None:
     args = p.parse_args()
     args.out.mkdir(parents=True, exist_ok=True)
     eval_seeds = list(range(args.eval_world_seed, args.eval_world_seed + args.eval_worlds))
-    if set(eval_seeds) & set(range(args.train_world_seed,
-                                   args.train_world_seed + args.train_worlds)):  # fmt: skip
+    if set(eval_seeds) & set(
+        range(args.train_world_seed, args.train_world_seed + args.train_worlds)
+    ):
         p.error("the evaluation worlds overlap the training worlds")
 
     env = make_env(args.env_id, args.small)
@@ -205,17 +228,36 @@ def main() -> None:
     table = write_table(summaries, args)
     print(table)
     (args.out / "table.md").write_text(table)
-    (args.out / "results.json").write_text(json.dumps({
-        "summaries": summaries, "curve": curve, "args": {k: str(v) for k, v in vars(args).items()},
-        "episodes": {n: [{"world_seed": r.world_seed, "episode": r.episode, "return": r.ret,
-                          "localized_fraction": r.localized_fraction, "metres": r.metres,
-                          "end": r.end, "steps": r.steps} for r in rs]
-                     for n, rs in results.items()},
-    }, indent=1))  # fmt: skip
+    (args.out / "results.json").write_text(
+        json.dumps(
+            {
+                "summaries": summaries,
+                "curve": curve,
+                "args": {k: str(v) for k, v in vars(args).items()},
+                "episodes": {
+                    n: [
+                        {
+                            "world_seed": r.world_seed,
+                            "episode": r.episode,
+                            "return": r.ret,
+                            "localized_fraction": r.localized_fraction,
+                            "metres": r.metres,
+                            "end": r.end,
+                            "steps": r.steps,
+                        }
+                        for r in rs
+                    ]
+                    for n, rs in results.items()
+                },
+            },
+            indent=1,
+        )
+    )
     plot_learning_curve(curve, summaries, args.out / "learning_curve.png")
     shown = {n: policies[n] for n in ("heuristic", "PPO", "keep lane") if n in policies}
-    episodes = {n: run_episode(env, pol, eval_seeds[0], 0, keep_trace=True)
-                for n, pol in shown.items()}  # fmt: skip
+    episodes = {
+        n: run_episode(env, pol, eval_seeds[0], 0, keep_trace=True) for n, pol in shown.items()
+    }
     plot_episode(episodes, config.world.lane_width, args.out / "episode.png")
     print(f"wrote {args.out}/table.md, results.json, learning_curve.png, episode.png")
 

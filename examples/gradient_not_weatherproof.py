@@ -39,8 +39,11 @@ from localizers.descriptors.catalog import get_descriptor
 from localizers.metrics import nearest_map_indices, paper_recall_at_k
 from localizers.sequence.similarity import ncc_matrix
 
-FIELD_R1 = {"raw": {"sunny": 0.78, "snowy": 0.15}, "gprHOG": {"sunny": 0.76, "snowy": 0.09},
-            "HOVPS": {"sunny": 0.75, "snowy": 0.06}}  # fmt: skip
+FIELD_R1 = {
+    "raw": {"sunny": 0.78, "snowy": 0.15},
+    "gprHOG": {"sunny": 0.76, "snowy": 0.09},
+    "HOVPS": {"sunny": 0.75, "snowy": 0.06},
+}
 NEW = {"spray_ringing": 0.0}  # the snowy preset's new mechanism, off
 
 
@@ -71,8 +74,9 @@ def plot_scans(radar, map_run, queries: dict, out: Path) -> None:
         i0, i1 = np.searchsorted(s, [100.0, 120.0])
         imgs[name] = (s[i0:i1], run.scans[i0:i1, 5].astype(np.float32))
     below = radar.times_ns > 5.0  # the scale of the subsurface, not of the direct wave
-    vmax = float(np.percentile(np.abs(np.concatenate([v[1][:, below].ravel()
-                                                      for v in imgs.values()])), 99.5))  # fmt: skip
+    vmax = float(
+        np.percentile(np.abs(np.concatenate([v[1][:, below].ravel() for v in imgs.values()])), 99.5)
+    )
     fig, axes = plt.subplots(1, len(imgs), figsize=(5 * len(imgs), 5), sharey=True)
     for ax, (name, (s, img)) in zip(axes, imgs.items(), strict=True):
         extent = (s[0], s[-1], radar.times_ns[-1], radar.times_ns[0])
@@ -81,8 +85,10 @@ def plot_scans(radar, map_run, queries: dict, out: Path) -> None:
         ax.set_xlabel("along-track s [m]")
     axes[0].set_ylabel("two-way time [ns]")
     fig.colorbar(im, ax=axes, label="amplitude (after range gain) [-]", shrink=0.8, extend="both")
-    fig.suptitle("Channel 5 at the same 20 m of road; one colour scale (clipped at the "
-                 "subsurface's 99.5th percentile)")  # fmt: skip
+    fig.suptitle(
+        "Channel 5 at the same 20 m of road; one colour scale (clipped at the "
+        "subsurface's 99.5th percentile)"
+    )
     fig.savefig(out / "scans.png", dpi=110)
     plt.close(fig)
 
@@ -115,8 +121,9 @@ def agreement(map_run, query_run, radar) -> dict[str, np.ndarray]:
 
 
 def plot_agreement(radar, map_run, queries: dict, out: Path) -> None:
-    fig, (ax, ax_e) = plt.subplots(1, 2, figsize=(12, 5.5), sharey=True,
-                                   gridspec_kw={"width_ratios": [3, 1]})  # fmt: skip
+    fig, (ax, ax_e) = plt.subplots(
+        1, 2, figsize=(12, 5.5), sharey=True, gridspec_kw={"width_ratios": [3, 1]}
+    )
     t_raw = radar.times_ns[4::8][: radar.samples // 8]
     t_hog = radar.times_ns[0] + (np.arange(45) + 1.0) * 8 * radar.dt_ns  # block centres
     energy = None
@@ -164,13 +171,17 @@ def plot_recall(map_run, query, length: float, out: Path) -> None:
     figs = {k: recall(map_run, v) for k, v in cases.items()}
     x = np.arange(len(cases))
     fig, ax = plt.subplots(figsize=(11, 5))
-    for i, (name, colour) in enumerate(zip(FIELD_R1, ("0.3", "tab:green", "tab:purple"),
-                                           strict=True)):  # fmt: skip
-        ax.bar(x + (i - 1) * 0.27, [f[name] for f in figs.values()], 0.27, color=colour,
-               label=name)  # fmt: skip
+    for i, (name, colour) in enumerate(
+        zip(FIELD_R1, ("0.3", "tab:green", "tab:purple"), strict=True)
+    ):
+        ax.bar(x + (i - 1) * 0.27, [f[name] for f in figs.values()], 0.27, color=colour, label=name)
         for j, cond in ((0, "sunny"), (3, "snowy")):
-            ax.plot([j + (i - 1) * 0.27 - 0.12, j + (i - 1) * 0.27 + 0.12],
-                    [FIELD_R1[name][cond]] * 2, color="k", lw=2)  # fmt: skip
+            ax.plot(
+                [j + (i - 1) * 0.27 - 0.12, j + (i - 1) * 0.27 + 0.12],
+                [FIELD_R1[name][cond]] * 2,
+                color="k",
+                lw=2,
+            )
     ax.axhline(figs["sunny query"]["chance"], color="0.5", ls=":", label="chance (+-5 frames)")
     ax.plot([], [], color="k", lw=2, label="field, Table II")
     ax.set_xticks(x, list(cases))

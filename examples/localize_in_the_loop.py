@@ -38,14 +38,23 @@ def main() -> None:
 
     render_mode = "rgb_array" if args.gif else None
     # The env's own localizer (sequence) drives the reward and the rendered estimate.
-    env = gym.make("lgpr_sim/LGPRLocalization-v0", weather=args.weather, localizer="sequence",
-                   render_mode=render_mode)  # fmt: skip
+    env = gym.make(
+        "lgpr_sim/LGPRLocalization-v0",
+        weather=args.weather,
+        localizer="sequence",
+        render_mode=render_mode,
+    )
     obs, info = env.reset(seed=args.seed)
     m = env.unwrapped.map_run
     seq = SequenceLocalizer(m.scans, m.positions, "raw", SequenceMatchConfig(dl=10))
     prior = Prior(position_m=info["route_position"], std_m=2.0)
-    pf = ParticleFilterLocalizer(m.scans, m.positions, ParticleFilterConfig(n_particles=1000),
-                                 rng=np.random.default_rng(args.seed), prior=prior)  # fmt: skip
+    pf = ParticleFilterLocalizer(
+        m.scans,
+        m.positions,
+        ParticleFilterConfig(n_particles=1000),
+        rng=np.random.default_rng(args.seed),
+        prior=prior,
+    )
     pf.reset()
     errors: dict[str, list[float]] = {"sequence": [], "particle_filter": []}
     frames = []
@@ -62,8 +71,10 @@ def main() -> None:
     print(f"{len(errors['sequence'])} sweeps, query weather {args.weather}, map sunny")
     for name, e in errors.items():
         e = np.abs(np.asarray(e[20:]))  # skip the first sweeps (sequence window filling)
-        print(f"{name:16s} mean |error| {e.mean():6.2f} m  median {np.median(e):6.2f} m  "
-              f"within 1 m {np.mean(e < 1.0):5.1%}  final {e[-1]:6.2f} m")  # fmt: skip
+        print(
+            f"{name:16s} mean |error| {e.mean():6.2f} m  median {np.median(e):6.2f} m  "
+            f"within 1 m {np.mean(e < 1.0):5.1%}  final {e[-1]:6.2f} m"
+        )
     if args.gif:
         from PIL import Image
 

@@ -84,8 +84,14 @@ def delay_amplitude(world, radar, out: Path) -> None:
         ):
             lim = float(np.percentile(np.abs(img), 99)) or 1.0
             vmin = -lim if cmap == "RdBu" else float(img.min())
-            im = ax.imshow(img.T, aspect="auto", cmap=cmap, vmin=vmin, vmax=lim,
-                           extent=(s[0], s[-1], depth[-1], depth[0]))  # fmt: skip
+            im = ax.imshow(
+                img.T,
+                aspect="auto",
+                cmap=cmap,
+                vmin=vmin,
+                vmax=lim,
+                extent=(s[0], s[-1], depth[-1], depth[0]),
+            )
             fig.colorbar(im, ax=ax, label=label)
             ax.set_title(f"{w} - sunny: two-way {label}")
             ax.set_ylabel("depth [m]")
@@ -138,8 +144,11 @@ def margins(all_runs: dict, out: Path) -> None:
     ax.axvline(0, color="k", lw=0.8)
     ax.set_xlabel("(true place - best wrong place) / row std of raw NCC [-]")
     ax.set_ylabel("query frames")
-    ax.set_title(f"Similarity margin, paper protocol (every 20th scan, +-5 frames); "
-                 f"chance R@1 {11 / len(m.s):.2f}", fontsize=9)  # fmt: skip
+    ax.set_title(
+        f"Similarity margin, paper protocol (every 20th scan, +-5 frames); "
+        f"chance R@1 {11 / len(m.s):.2f}",
+        fontsize=9,
+    )
     ax.legend(fontsize=8)
     fig.tight_layout()
     fig.savefig(out / "margins.png", dpi=110)
@@ -177,8 +186,12 @@ def correlation_length(world, radar, out: Path) -> None:
             color=COLOURS[w],
             label=f"{w} - sunny change (falls to 0.5 at {half:.1f} m)",
         )
-    ax.axvline(20 * 20.0 / radar.sweep_rate_hz, color="gray", ls="--",
-               label="frame spacing of the paper protocol at 20 m/s")  # fmt: skip
+    ax.axvline(
+        20 * 20.0 / radar.sweep_rate_hz,
+        color="gray",
+        ls="--",
+        label="frame spacing of the paper protocol at 20 m/s",
+    )
     ax.set_xlabel("along-track lag [m]")
     ax.set_ylabel("mean correlation [-]")
     ax.set_title("Along-track correlation of scans and of the weather change (lane 1)")

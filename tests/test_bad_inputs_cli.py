@@ -84,8 +84,13 @@ def test_cli_process_refuses(tmp_path, argv, words) -> None:
     good = _run().save(tmp_path / "run")
     nan_scans = np.ones((6, 3, 8), np.float32)
     nan_scans[2, 1, 1] = np.nan
-    bad = Run(**{**{k: getattr(_run(), k) for k in ("t", "vehicle_pose", "channel_xy")},
-                 "channel_su": _run().channel_su, "scans": nan_scans})  # fmt: skip
+    bad = Run(
+        **{
+            **{k: getattr(_run(), k) for k in ("t", "vehicle_pose", "channel_xy")},
+            "channel_su": _run().channel_su,
+            "scans": nan_scans,
+        }
+    )
     # RunWriter refuses NaN scans, so write this one by hand, as a foreign tool might.
     from lgpr_sim.atomic_io import canonical_json, file_sha256, write_npy
 
@@ -210,10 +215,24 @@ def test_simulate_killed_while_streaming_leaves_old_run_and_is_cleaned(tmp_path)
     target = _run().save(tmp_path / "run")
     before = tree_hash(target)
     proc = subprocess.Popen(
-        [sys.executable, "-m", "lgpr_eval.cli", "simulate", "--length", "3000", "--lanes", "2",
-         "--overwrite", "--out", str(target)],
-        env=ENV, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True,
-    )  # fmt: skip
+        [
+            sys.executable,
+            "-m",
+            "lgpr_eval.cli",
+            "simulate",
+            "--length",
+            "3000",
+            "--lanes",
+            "2",
+            "--overwrite",
+            "--out",
+            str(target),
+        ],
+        env=ENV,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+        start_new_session=True,
+    )
     deadline = time.monotonic() + TIMEOUT_S
     staged = []
     try:

@@ -130,13 +130,34 @@ class LocalizeResult:
         paths = {"estimates": out / "estimates.csv"}
         with paths["estimates"].open("w", newline="") as fh:
             w = csv.writer(fh)
-            w.writerow(["frame", "scan", "t_s", "estimate_s_m", "estimate_u_m", "true_s_m",
-                        "true_u_m", "along_error_m", "latency_ms"])  # fmt: skip
+            w.writerow(
+                [
+                    "frame",
+                    "scan",
+                    "t_s",
+                    "estimate_s_m",
+                    "estimate_u_m",
+                    "true_s_m",
+                    "true_u_m",
+                    "along_error_m",
+                    "latency_ms",
+                ]
+            )
             lat = self.lateral if self.lateral is not None else np.full(len(err), np.nan)
             for i in range(len(err)):
-                w.writerow([i, int(f.index[i]), f"{f.t[i]:.4f}", f"{self.position[i]:.3f}",
-                            f"{lat[i]:.3f}", f"{self.true_s[i]:.3f}", f"{self.true_u[i]:.3f}",
-                            f"{err[i]:.3f}", f"{self.latency_ms[i]:.3f}"])  # fmt: skip
+                w.writerow(
+                    [
+                        i,
+                        int(f.index[i]),
+                        f"{f.t[i]:.4f}",
+                        f"{self.position[i]:.3f}",
+                        f"{lat[i]:.3f}",
+                        f"{self.true_s[i]:.3f}",
+                        f"{self.true_u[i]:.3f}",
+                        f"{err[i]:.3f}",
+                        f"{self.latency_ms[i]:.3f}",
+                    ]
+                )
         paths["summary"] = out / "summary.json"
         paths["summary"].write_text(json.dumps(self.summary, indent=1, sort_keys=True))
         paths["table"] = out / "summary.md"
@@ -148,19 +169,24 @@ class LocalizeResult:
 def summary_markdown(s: dict[str, Any]) -> str:
     """The summary as a two-column Markdown table."""
     rows = [
-        ("localizer", s["localizer"]), ("descriptor", s["descriptor"]),
-        ("frame step [scans]", s["frame_step"]), ("frames", s["frames"]),
+        ("localizer", s["localizer"]),
+        ("descriptor", s["descriptor"]),
+        ("frame step [scans]", s["frame_step"]),
+        ("frames", s["frames"]),
         ("frame spacing [m]", f"{s['frame_spacing_m']:.2f}"),
         (f"Recall@1 within {s['tolerance_m']} m", f"{s['recall_at_1']:.3f}"),
         ("chance Recall@1", f"{s['chance_recall_at_1']:.4f}"),
         ("median abs along-track error [m]", f"{s['median_abs_error_m']:.2f}"),
         ("p95 abs along-track error [m]", f"{s['p95_abs_error_m']:.2f}"),
         ("median abs lateral error [m]", _fmt(s["median_abs_lateral_error_m"])),
-        ("first fix [frames / scans / s / m]", " / ".join(_fmt(s["first_fix"].get(k))
-                                                         for k in ("frames", "scans", "s", "m"))),
+        (
+            "first fix [frames / scans / s / m]",
+            " / ".join(_fmt(s["first_fix"].get(k)) for k in ("frames", "scans", "s", "m")),
+        ),
         ("latency per frame, median [ms]", f"{s['latency_median_ms']:.2f}"),
-        ("odometry", s["odometry"]), ("truth", s["truth"]),
-    ]  # fmt: skip
+        ("odometry", s["odometry"]),
+        ("truth", s["truth"]),
+    ]
     lines = ["| figure | value |", "|---|---|", *(f"| {a} | {b} |" for a, b in rows)]
     return "\n".join(lines) + "\n"
 

@@ -63,8 +63,9 @@ def test_reference_rerank_modifies_later_windows_only_through_the_copy() -> None
     s[np.arange(30), truth] = 1.0
     before = s.copy()
     plain = reference_localize(s, 4, v_min=1.0, v_max=1.0, top_k=5)
-    reranked = reference_localize(s, 4, v_min=1.0, v_max=1.0, top_k=5,
-                                  rerank=ReferenceRerankConfig())  # fmt: skip
+    reranked = reference_localize(
+        s, 4, v_min=1.0, v_max=1.0, top_k=5, rerank=ReferenceRerankConfig()
+    )
     np.testing.assert_array_equal(s, before)  # the caller's matrix is untouched
     assert np.all(np.abs(plain.indices[2:-2, 0] - truth[2:-2]) == 0)
     assert np.all(np.abs(reranked.indices[2:-2, 0] - truth[2:-2]) == 0)

@@ -38,8 +38,11 @@ def test_check_env_passes_and_spaces_are_fixed_in_init():
 
 
 def test_registered_ids_have_their_weathers_and_time_limit():
-    for name, weathers in (("", ("sunny", "rainy", "snowy")), ("Rain", ("rainy",)),
-                           ("Snow", ("snowy",))):  # fmt: skip
+    for name, weathers in (
+        ("", ("sunny", "rainy", "snowy")),
+        ("Rain", ("rainy",)),
+        ("Snow", ("snowy",)),
+    ):
         env_id = f"lgpr_sim/LGPRActiveLocalization{name}-v0"
         spec = gym.spec(env_id)
         assert spec.max_episode_steps == envs.ACTIVE_MAX_EPISODE_STEPS
@@ -148,8 +151,14 @@ def test_time_limit_truncates():
 
 
 def test_reward_signs_progress_positive_manoeuvres_cost():
-    weights = {"error": 0.0, "lost": 0.0, "progress": 0.05, "lane_change": 0.2,
-               "speed_change": 0.02, "max_error": 10.0}  # fmt: skip
+    weights = {
+        "error": 0.0,
+        "lost": 0.0,
+        "progress": 0.05,
+        "lane_change": 0.2,
+        "speed_change": 0.02,
+        "max_error": 10.0,
+    }
     idle, left, faster = (small_env(reward=weights) for _ in range(3))
     for env in (idle, left, faster):
         env.reset(seed=2, options={"lane": 1})
@@ -167,8 +176,9 @@ def test_reward_signs_progress_positive_manoeuvres_cost():
     env.reset(seed=2)
     _, r, _, _, info = env.step(1)
     w = env.config.reward
-    assert r == pytest.approx(info["speed"] * 0.1 * w.progress
-                              - w.error * abs(info["localization_error"]), rel=1e-3)  # fmt: skip
+    assert r == pytest.approx(
+        info["speed"] * 0.1 * w.progress - w.error * abs(info["localization_error"]), rel=1e-3
+    )
 
 
 def test_lane_change_reaches_the_next_lane():

@@ -6,8 +6,16 @@ import pytest
 
 from envs.active_drive import CarState, Dynamics, command, simulate_ahead, step_state
 
-DYN = Dynamics(dt=0.1, accel=1.5, decel=3.0, lane_change_s=2.0, lanes=3, speed_step=5.0,
-               speed_lo=10.0, speed_hi=30.0)  # fmt: skip
+DYN = Dynamics(
+    dt=0.1,
+    accel=1.5,
+    decel=3.0,
+    lane_change_s=2.0,
+    lanes=3,
+    speed_step=5.0,
+    speed_lo=10.0,
+    speed_hi=30.0,
+)
 START = CarState(s=50.0, lane=1, target=1, tau=None, v=20.0, v_cmd=20.0)
 
 

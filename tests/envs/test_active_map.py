@@ -28,8 +28,15 @@ def test_survey_path_is_at_lane_centres_between_transitions():
 
 def test_partial_map_says_which_lane_is_mapped_and_is_reproducible():
     radar = RadarConfig(samples=48, time_window_ns=16.0)
-    spec = MapSpec(WorldConfig(route=straight_route(200.0), lanes=3), 7, (60.0, 90.0), 20.0,
-                   0.5, "sunny", radar)  # fmt: skip
+    spec = MapSpec(
+        WorldConfig(route=straight_route(200.0), lanes=3),
+        7,
+        (60.0, 90.0),
+        20.0,
+        0.5,
+        "sunny",
+        radar,
+    )
     a, b = build_partial_map(spec), build_partial_map(spec)
     assert a.scans.tobytes() == b.scans.tobytes()
     assert a.scans.shape == (len(a.positions), radar.channels, radar.samples)

@@ -26,18 +26,31 @@ def _plan(**kw) -> DrivePlan:
 
 def _car(world, plan: DrivePlan) -> QueryCar:
     setup = CarSetup(
-        start_s=plan.start_s, start_lane=plan.start_lane, plan=plan, follow_plan=True,
-        speed_step=1.0, speed_range=(5.0, 30.0), lane_change_duration=3.0,
-        dt=1.0 / plan.sim_rate_hz, kidnap_sweep=None, kidnap_range=(0.0, 200.0),
-    )  # fmt: skip
+        start_s=plan.start_s,
+        start_lane=plan.start_lane,
+        plan=plan,
+        follow_plan=True,
+        speed_step=1.0,
+        speed_range=(5.0, 30.0),
+        lane_change_duration=3.0,
+        dt=1.0 / plan.sim_rate_hz,
+        kidnap_sweep=None,
+        kidnap_range=(0.0, 200.0),
+    )
     return QueryCar(world, setup, np.random.default_rng(1))
 
 
 @pytest.mark.parametrize("offset", [0.0, 0.3, -0.25])
 def test_both_drivers_start_at_the_lane_offset(world, offset: float) -> None:
     plan = _plan(lane_offset=offset)
-    traj = simulate_drive(world.config.route, 3, world.config.lane_width, plan,
-                          np.random.default_rng(0), route_geometry=world.route)  # fmt: skip
+    traj = simulate_drive(
+        world.config.route,
+        3,
+        world.config.lane_width,
+        plan,
+        np.random.default_rng(0),
+        route_geometry=world.route,
+    )
     x, y, _, _ = _car(world, plan).pose()
     u_env = float(world.route.to_route(x, y)[1])
     u_batch = float(world.route.to_route(traj.pose[0, 0], traj.pose[0, 1])[1])
@@ -48,8 +61,14 @@ def test_both_drivers_start_at_the_lane_offset(world, offset: float) -> None:
 def test_same_deterministic_plan_gives_the_same_path(world) -> None:
     """Without random processes both faces step the same dynamics: same poses step by step."""
     plan = _plan(lane_offset=0.3, lane_changes=(LaneChange(at=40.0, to_lane=2),))
-    traj = simulate_drive(world.config.route, 3, world.config.lane_width, plan,
-                          np.random.default_rng(0), route_geometry=world.route)  # fmt: skip
+    traj = simulate_drive(
+        world.config.route,
+        3,
+        world.config.lane_width,
+        plan,
+        np.random.default_rng(0),
+        route_geometry=world.route,
+    )
     car = _car(world, plan)
     n = min(len(traj.t), 900)
     poses = [car.pose()[:3]]
@@ -64,11 +83,18 @@ def test_same_deterministic_plan_gives_the_same_path(world) -> None:
 def test_same_plan_gives_the_same_odometry(world) -> None:
     """Both faces step one Driver: the env's per-step odometry adds up to the batch record."""
     plan = _plan(lane_changes=(LaneChange(at=30.0, to_lane=0),))
-    traj = simulate_drive(world.config.route, 3, world.config.lane_width, plan,
-                          np.random.default_rng(0), route_geometry=world.route)  # fmt: skip
+    traj = simulate_drive(
+        world.config.route,
+        3,
+        world.config.lane_width,
+        plan,
+        np.random.default_rng(0),
+        route_geometry=world.route,
+    )
     car = _car(world, plan)
     n = min(len(traj.t), 600)
     steps = np.array([car.step() for _ in range(n - 1)])
     np.testing.assert_allclose(np.cumsum(steps[:, 0]), traj.distance[1:n], rtol=0, atol=1e-9)
-    np.testing.assert_allclose(np.cumsum(steps[:, 1]), traj.pose[1:n, 2] - traj.pose[0, 2],
-                               rtol=0, atol=1e-9)  # fmt: skip
+    np.testing.assert_allclose(
+        np.cumsum(steps[:, 1]), traj.pose[1:n, 2] - traj.pose[0, 2], rtol=0, atol=1e-9
+    )

@@ -11,9 +11,14 @@ from lgpr_eval.core.runcache import RunCache
 from lgpr_eval.report.tables import write_benchmark
 
 TINY = BenchmarkConfig(
-    map_length_m=70.0, lanes=2, map_speed=15.0, world_seeds=(0,), descriptors=("raw",),
-    lengths=(5, 10), methods=("raw single", "raw seq 10", "PF 1D", "PF 2D"),
-)  # fmt: skip
+    map_length_m=70.0,
+    lanes=2,
+    map_speed=15.0,
+    world_seeds=(0,),
+    descriptors=("raw",),
+    lengths=(5, 10),
+    methods=("raw single", "raw seq 10", "PF 1D", "PF 2D"),
+)
 
 
 @pytest.fixture(scope="module")
@@ -45,8 +50,14 @@ def test_every_method_challenge_and_protocol_is_scored(results) -> None:
 
 def test_outputs_are_written(results, tmp_path) -> None:
     paths = write_benchmark(results, tmp_path)
-    for name in ("table_a_paper.md", "table_a_distance.csv", "table_b_paper.md",
-                 "errors_distance.md", "kidnapped.md", "recall_at_k_paper.png"):  # fmt: skip
+    for name in (
+        "table_a_paper.md",
+        "table_a_distance.csv",
+        "table_b_paper.md",
+        "errors_distance.md",
+        "kidnapped.md",
+        "recall_at_k_paper.png",
+    ):
         assert (tmp_path / name).stat().st_size > 100, name
     md = (tmp_path / "table_a_distance.md").read_text()
     assert "chance" in md and "frame spacing" in md and "tolerance is +-" in md
@@ -64,9 +75,12 @@ def test_each_seed_is_stored_and_a_rerun_resumes_from_it(tmp_path) -> None:
     small = replace(TINY, protocols=("paper",), methods=("raw single",), lengths=(5,))
     seen: list[int] = []
     first = run_benchmark(
-        small, RunCache(), progress=False, seed_store=tmp_path,
+        small,
+        RunCache(),
+        progress=False,
+        seed_store=tmp_path,
         on_seed=lambda r: seen.append(len(r["seeds"])),
-    )  # fmt: skip
+    )
     stored = list(tmp_path.glob("seed_0_*.json"))
     assert len(stored) == 1 and seen == [1]
 

@@ -114,9 +114,20 @@ def test_weather_preset_then_file_then_set(tmp_path) -> None:
     path = tmp_path / "w.json"
     path.write_text(json.dumps({"rain_mm": 20, "hours_since_rain": 3}))
     args = _subparsers()["simulate"].parse_args(
-        [*TINY, "--out", "x", "--weather", "rainy", "--weather-file", str(path),
-         "--set", "hours_since_rain=6,temperature_c=4", "--set", "surface_water_mm=0.5"]
-    )  # fmt: skip
+        [
+            *TINY,
+            "--out",
+            "x",
+            "--weather",
+            "rainy",
+            "--weather-file",
+            str(path),
+            "--set",
+            "hours_since_rain=6,temperature_c=4",
+            "--set",
+            "surface_water_mm=0.5",
+        ]
+    )
     weather = weather_from_args(args)
     rainy = get_weather("rainy")
     assert weather.rain_mm == 20.0 and isinstance(weather.rain_mm, float)  # JSON int -> float
@@ -171,10 +182,25 @@ def test_progress_bars_in_a_log_are_overall_only(capsys) -> None:
 def test_demo_in_a_log_prints_the_table_then_the_paths(tmp_path) -> None:
     out = tmp_path / "demo"
     done = subprocess.run(
-        [sys.executable, "-m", "lgpr_eval.cli", "demo", "--length", "80", "--lanes", "2",
-         "--no-curved", "--frame-step", "10", "--out", str(out)],
-        capture_output=True, text=True, env={**os.environ, "MPLBACKEND": "Agg"},
-    )  # fmt: skip
+        [
+            sys.executable,
+            "-m",
+            "lgpr_eval.cli",
+            "demo",
+            "--length",
+            "80",
+            "--lanes",
+            "2",
+            "--no-curved",
+            "--frame-step",
+            "10",
+            "--out",
+            str(out),
+        ],
+        capture_output=True,
+        text=True,
+        env={**os.environ, "MPLBACKEND": "Agg"},
+    )
     assert done.returncode == 0, done.stderr
     assert len(done.stderr) < 2000, done.stderr  # a few bar lines, no redraw flood
     assert "suite: 100%" in done.stderr and "compare: 100%" in done.stderr
@@ -221,12 +247,36 @@ def test_chance_levels_and_table(capsys) -> None:
     runs = {"map": SimpleNamespace(n_scans=400, array_su=su)}
     levels = chance_levels(runs, {"q": "map"}, tolerance_m=2.0)
     assert levels["map"] == pytest.approx((11 / 20, 4.0 / 100.0))
-    row = {"recall_at_1": 0.5, "median_error_m": 1.0, "p95_error_m": 3.0, "first_fix_s": None,
-           "recovery_s": 2.5, "latency_median_ms": 0.4}  # fmt: skip
-    table = {"queries": {"q": {"map": "map", "paper_single_scan_recall_at_1": {"raw": 0.7},
-                               "localizers": {"sequence": row}}}}  # fmt: skip
+    row = {
+        "recall_at_1": 0.5,
+        "median_error_m": 1.0,
+        "p95_error_m": 3.0,
+        "first_fix_s": None,
+        "recovery_s": 2.5,
+        "latency_median_ms": 0.4,
+    }
+    table = {
+        "queries": {
+            "q": {
+                "map": "map",
+                "paper_single_scan_recall_at_1": {"raw": 0.7},
+                "localizers": {"sequence": row},
+            }
+        }
+    }
     print_table(table, levels)
     head, line = capsys.readouterr().out.splitlines()
     assert head.split()[:4] == ["query", "sim", "R@1*", "chance"]
-    assert line.split() == ["q", "0.70", "0.550", "sequence", "0.50", "0.040", "1.00", "3.00",
-                            "-", "2.5", "0.40"]  # fmt: skip
+    assert line.split() == [
+        "q",
+        "0.70",
+        "0.550",
+        "sequence",
+        "0.50",
+        "0.040",
+        "1.00",
+        "3.00",
+        "-",
+        "2.5",
+        "0.40",
+    ]

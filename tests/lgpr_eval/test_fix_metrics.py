@@ -47,10 +47,17 @@ def test_stuck_at_the_end_is_no_fix_and_units_are_right() -> None:
     odo[1:, 0] = 0.5
     locs = {"stuck": StuckAtEnd(map_pos), "good": Truthful(map_pos, truth, delay=10)}
     res = run_comparison(
-        np.zeros((len(map_pos), 2, 4)), map_pos, np.zeros((n, 2, 4)), odo, truth,
-        scan_period_s=0.1, rng=np.random.default_rng(0), tolerance_m=1.0, localizers=locs,
+        np.zeros((len(map_pos), 2, 4)),
+        map_pos,
+        np.zeros((n, 2, 4)),
+        odo,
+        truth,
+        scan_period_s=0.1,
+        rng=np.random.default_rng(0),
+        tolerance_m=1.0,
+        localizers=locs,
         scans_per_frame=5,
-    )  # fmt: skip
+    )
     stuck, good = res.runs["stuck"].metrics, res.runs["good"].metrics
     assert stuck.recall_at_1 > 0  # it is "right" at the very end ...
     assert stuck.first_fix_frames is None  # ... but that is not a fix

@@ -25,9 +25,16 @@ def folders(tmp_path_factory):
     cache = RunCache()
     runs = {
         "map": cache.run(RunSpec(world, 0, get_weather("sunny"), plan, run_seed=0)),
-        "query": cache.run(RunSpec(world, 0, get_weather("sunny"),
-                                   DrivePlan(start_lane=1, speed=constant_speed(11.0)), 1)),
-    }  # fmt: skip
+        "query": cache.run(
+            RunSpec(
+                world,
+                0,
+                get_weather("sunny"),
+                DrivePlan(start_lane=1, speed=constant_speed(11.0)),
+                1,
+            )
+        ),
+    }
     out = {}
     for name, run in runs.items():
         out[name] = run.save(root / name)
@@ -62,7 +69,9 @@ def test_grounded_runs_localize_like_simulator_runs(folders) -> None:
 
 def test_particle_filter_2d_reports_a_lateral_error(folders) -> None:
     res = localize_run(
-        load_any_run(folders["query"]), load_any_run(folders["map"]),
-        localizer="particle_filter", pf_mode="2d",
-    )  # fmt: skip
+        load_any_run(folders["query"]),
+        load_any_run(folders["map"]),
+        localizer="particle_filter",
+        pf_mode="2d",
+    )
     assert res.lateral is not None and res.summary["median_abs_lateral_error_m"] is not None

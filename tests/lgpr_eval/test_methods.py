@@ -16,8 +16,14 @@ class _Sims:
         self.sim = rng.normal(0, 0.1, (n, n)).astype(np.float32)
         self.sim[np.arange(n), np.arange(n)] += 1.0
         z = np.zeros(n)
-        self.m = Frames(np.arange(n), np.zeros((n, 1, 1), np.float32), np.arange(n) * 0.25,
-                        z, np.zeros((n, 2)), z)  # fmt: skip
+        self.m = Frames(
+            np.arange(n),
+            np.zeros((n, 1, 1), np.float32),
+            np.arange(n) * 0.25,
+            z,
+            np.zeros((n, 2)),
+            z,
+        )
         self._matches: dict = {}
 
     matches = methods.SimilarityCache.matches  # the real memo over this stand-in's matrix

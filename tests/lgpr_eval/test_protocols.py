@@ -17,10 +17,13 @@ def _run(n: int = 400, step_m: float = 0.16) -> Run:
     odo = np.zeros((n, 2))
     odo[1:, 0] = np.diff(s) * 1.01  # a wheel that reads 1 % long
     return Run(
-        scans=np.zeros((n, 3, 8), np.float32), t=np.arange(n) / 126.0,
-        vehicle_pose=np.stack([s, np.zeros(n), np.zeros(n)], 1), channel_xy=xy,
-        channel_su=su, odometry=odo,
-    )  # fmt: skip
+        scans=np.zeros((n, 3, 8), np.float32),
+        t=np.arange(n) / 126.0,
+        vehicle_pose=np.stack([s, np.zeros(n), np.zeros(n)], 1),
+        channel_xy=xy,
+        channel_su=su,
+        odometry=odo,
+    )
 
 
 def test_paper_protocol_takes_every_20th_scan() -> None:

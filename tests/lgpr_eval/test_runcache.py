@@ -13,10 +13,12 @@ from lgpr_sim.weather import get_weather
 from lgpr_sim.world import WorldConfig
 
 SPEC = RunSpec(
-    world=WorldConfig(route=straight_route(40.0), lanes=2), world_seed=0,
-    weather=get_weather("sunny"), plan=DrivePlan(start_lane=1, speed=constant_speed(15.0)),
+    world=WorldConfig(route=straight_route(40.0), lanes=2),
+    world_seed=0,
+    weather=get_weather("sunny"),
+    plan=DrivePlan(start_lane=1, speed=constant_speed(15.0)),
     run_seed=0,
-)  # fmt: skip
+)
 
 
 def test_keys_follow_every_input() -> None:

@@ -10,10 +10,14 @@ from lgpr_eval.commands import sweep
 from lgpr_eval.commands.sweep import SweepConfig, aggregate, point_key, run_sweep, sweep_points
 
 TINY = SweepConfig(
-    map_length_m=70.0, lanes=2, seeds=(0,), methods=("raw single", "raw seq 10"),
-    axes={"lateral_offset": (0.0, 1.5), "rain_mm": (0.0, 80.0)}, heat_rain_mm=(0.0,),
+    map_length_m=70.0,
+    lanes=2,
+    seeds=(0,),
+    methods=("raw single", "raw seq 10"),
+    axes={"lateral_offset": (0.0, 1.5), "rain_mm": (0.0, 80.0)},
+    heat_rain_mm=(0.0,),
     heat_offsets=(0.0,),
-)  # fmt: skip
+)
 
 
 @pytest.fixture(scope="module")
@@ -40,8 +44,9 @@ def test_cache_resumes_and_recomputes_a_damaged_entry(local, monkeypatch) -> Non
         return sweep.evaluate_point(point)
 
     # every point cached: nothing is computed again
-    again = run_sweep(sweep_points(TINY), cache=folder, workers=1, evaluate=counting,
-                      progress=False)  # fmt: skip
+    again = run_sweep(
+        sweep_points(TINY), cache=folder, workers=1, evaluate=counting, progress=False
+    )
     assert calls == [] and again == results
     # damage one entry (a changed number, checksum kept): it is detected and recomputed
     path = folder / f"{point_key(results[0]['point'])}.json"
@@ -49,8 +54,9 @@ def test_cache_resumes_and_recomputes_a_damaged_entry(local, monkeypatch) -> Non
     entry["result"]["methods"]["raw single"]["recall_at_1"] = 0.123
     path.write_text(json.dumps(entry))
     (folder / f"{point_key(results[1]['point'])}.json").write_text("{trunc")
-    again = run_sweep(sweep_points(TINY), cache=folder, workers=1, evaluate=counting,
-                      progress=False)  # fmt: skip
+    again = run_sweep(
+        sweep_points(TINY), cache=folder, workers=1, evaluate=counting, progress=False
+    )
     assert calls == [results[0]["point"], results[1]["point"]] and again == results
 
 

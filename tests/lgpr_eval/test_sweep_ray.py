@@ -13,9 +13,14 @@ from lgpr_eval.commands.sweep import SweepConfig, evaluate_point, run_sweep, swe
 ray = pytest.importorskip("ray", reason="Ray is in the 'distributed' and 'test' extras")
 
 TINY = SweepConfig(
-    map_length_m=60.0, lanes=2, seeds=(0,), methods=("raw single",),
-    axes={"lateral_offset": (0.0, 1.0), "speed_ratio": (0.7,)}, heat_rain_mm=(), heat_offsets=(),
-)  # fmt: skip
+    map_length_m=60.0,
+    lanes=2,
+    seeds=(0,),
+    methods=("raw single",),
+    axes={"lateral_offset": (0.0, 1.0), "speed_ratio": (0.7,)},
+    heat_rain_mm=(),
+    heat_offsets=(),
+)
 
 
 @pytest.fixture(scope="module")
@@ -46,7 +51,12 @@ def test_ray_sweep_equals_local_and_survives_a_killed_task(cluster, tmp_path) ->
     remote = run_sweep(points, ray=True, progress=False)
     assert remote == local
     marker = tmp_path / "crashed"
-    again = run_sweep(points, ray=True, evaluate=CrashOnce(marker, points[1]), progress=False,
-                      cache=tmp_path / "cache")  # fmt: skip
+    again = run_sweep(
+        points,
+        ray=True,
+        evaluate=CrashOnce(marker, points[1]),
+        progress=False,
+        cache=tmp_path / "cache",
+    )
     assert marker.exists()  # the task really died once
     assert again == local

@@ -57,12 +57,14 @@ def test_salt_attenuation_follows_the_low_loss_formula() -> None:
 
 @pytest.mark.parametrize(
     ("cls", "field", "value", "message"),
-    [(WeatherConfig, "salt_conductivity", 30.0, r"salt_conductivity \[S/m\] must lie in"),
-     (WeatherConfig, "salt_depth", 0.0, r"salt_depth \[m\] must lie in \[0.01, 2.0\]"),
-     (RadarConfig, "input_noise_std", 2.0, r"input_noise_std must lie in \[0.0, 1.0\]"),
-     (RadarConfig, "run_time_zero_std_ns", 3.0, r"run_time_zero_std_ns \[ns\] must lie in"),
-     (RadarConfig, "run_gain_std_db", -1.0, r"run_gain_std_db \[dB\] must lie in \[0.0, 6.0\]")],
-)  # fmt: skip
+    [
+        (WeatherConfig, "salt_conductivity", 30.0, r"salt_conductivity \[S/m\] must lie in"),
+        (WeatherConfig, "salt_depth", 0.0, r"salt_depth \[m\] must lie in \[0.01, 2.0\]"),
+        (RadarConfig, "input_noise_std", 2.0, r"input_noise_std must lie in \[0.0, 1.0\]"),
+        (RadarConfig, "run_time_zero_std_ns", 3.0, r"run_time_zero_std_ns \[ns\] must lie in"),
+        (RadarConfig, "run_gain_std_db", -1.0, r"run_gain_std_db \[dB\] must lie in \[0.0, 6.0\]"),
+    ],
+)
 def test_new_parameters_name_the_field_and_range(cls, field, value, message) -> None:
     with pytest.raises(ConfigError, match=message):
         cls(**{field: value})
@@ -124,9 +126,13 @@ def test_salted_slush_reflects_more_and_passes_less_by_the_sheet_formulas(world)
     radar = RadarConfig()
     dry = build_column(world, get_weather("sunny"), s, u, radar.height, PATCH)
     slushy = build_column(
-        world, get_weather("sunny", slush_mm=3.0, slush_conductivity=2.0), s, u, radar.height,
+        world,
+        get_weather("sunny", slush_mm=3.0, slush_conductivity=2.0),
+        s,
+        u,
+        radar.height,
         PATCH,
-    )  # fmt: skip
+    )
     assert dry.sheet_conductance is None
     g = slushy.sheet_conductance
     assert g.min() > 0 and np.ptp(g) > 0  # thicker in ruts and low spots

@@ -23,9 +23,11 @@ from lgpr_sim.physics import reflection_coefficient
 def world():
     # Crossing utilities in trenches every few metres: backfill and trench bottoms appear.
     cfg = WorldConfig(
-        route=straight_route(80.0), pipes_per_100m=12.0, trench_fraction=1.0,
+        route=straight_route(80.0),
+        pipes_per_100m=12.0,
+        trench_fraction=1.0,
         longitudinal_fraction=0.0,
-    )  # fmt: skip
+    )
     return generate_world(cfg, np.random.default_rng(4))
 
 

@@ -87,10 +87,13 @@ def test_off_nadir_pipe_draws_a_hyperbola() -> None:
     scans = [
         simulate_scans(
             generate_world(WorldConfig(**base, pipes=p), np.random.default_rng(0)),
-            get_weather("sunny"), poses, radar, np.random.default_rng(0),
+            get_weather("sunny"),
+            poses,
+            radar,
+            np.random.default_rng(0),
         )[:, 5]
         for p in ((pipe,), ())
-    ]  # fmt: skip
+    ]
     echo = np.abs(scans[0] - scans[1])
     t_peak = radar.times_ns[np.argmax(echo, axis=1)]
     apex = int(np.argmin(t_peak))
@@ -152,8 +155,15 @@ def test_bad_radar_config(kwargs: dict, match: str) -> None:
 
 def _simulate_in_daemon(queue) -> None:
     world = generate_world(WorldConfig(route=straight_route(60.0)), np.random.default_rng(1))
-    scans = simulate_scans(world, get_weather("sunny"), _poses(600, 5.0, 55.0), RadarConfig(),
-                           np.random.default_rng(2), chunk=64, workers=2)  # fmt: skip
+    scans = simulate_scans(
+        world,
+        get_weather("sunny"),
+        _poses(600, 5.0, 55.0),
+        RadarConfig(),
+        np.random.default_rng(2),
+        chunk=64,
+        workers=2,
+    )
     queue.put(scans.shape)
 
 

@@ -52,8 +52,13 @@ def test_trench_backfill_and_cracks_let_water_in_that_intact_asphalt_keeps_out(w
     weather = get_weather("rainy")
     dry_trench, wet_trench = _base_water(world, weather, s, u, np.array([0.0, 1.5]))
     assert wet_trench > dry_trench
-    sealed = WeatherConfig(rain_mm=60.0, hours_since_rain=2.0, crack_infiltration=0.0,
-                           intact_infiltration=0.0, shoulder_reach=0.0)  # fmt: skip
+    sealed = WeatherConfig(
+        rain_mm=60.0,
+        hours_since_rain=2.0,
+        crack_infiltration=0.0,
+        intact_infiltration=0.0,
+        shoulder_reach=0.0,
+    )
     assert np.all(_base_water(world, sealed, s, u) == 0.0)
 
 

@@ -40,10 +40,12 @@ def test_sweep_axes_name_their_preset_and_unit() -> None:
 
 @pytest.mark.parametrize(
     ("field", "value", "message"),
-    [("infiltration_depth", 0.0, r"infiltration_depth \[m\] must be finite and > 0"),
-     ("snow_density", 2.0, r"snow_density \[g/cm3\] must lie in \[0.05, 0.917\]"),
-     ("temperature_c", 60.0, r"temperature_c \[degC\] must lie in \[-40.0, 45.0\]")],
-)  # fmt: skip
+    [
+        ("infiltration_depth", 0.0, r"infiltration_depth \[m\] must be finite and > 0"),
+        ("snow_density", 2.0, r"snow_density \[g/cm3\] must lie in \[0.05, 0.917\]"),
+        ("temperature_c", 60.0, r"temperature_c \[degC\] must lie in \[-40.0, 45.0\]"),
+    ],
+)
 def test_a_unit_validates_its_own_fields_by_name_and_range(field, value, message) -> None:
     with pytest.raises(ConfigError, match=message):
         WeatherConfig(**{field: value})

@@ -100,10 +100,18 @@ def _flat_interface_scan(depth: float, eps_top: float, eps_bottom: float) -> tup
     )
     world = generate_world(cfg, np.random.default_rng(0))
     radar = RadarConfig(
-        elements=2, array_width=0.1, height=0.0, samples=2048, time_window_ns=60.0,
-        center_frequency_mhz=250.0, band_mhz=None, noise_std=0.0, gain_jitter=0.0,
-        time_zero_jitter_ns=0.0, range_gain_db_per_ns=0.0,
-    )  # fmt: skip
+        elements=2,
+        array_width=0.1,
+        height=0.0,
+        samples=2048,
+        time_window_ns=60.0,
+        center_frequency_mhz=250.0,
+        band_mhz=None,
+        noise_std=0.0,
+        gain_jitter=0.0,
+        time_zero_jitter_ns=0.0,
+        range_gain_db_per_ns=0.0,
+    )
     su = np.array([[[5.0, 0.0]]])
     scan = simulate_channel_scans(
         world, get_weather("sunny"), su, np.array([[1.0, 0.0]]), radar, np.random.default_rng(0)

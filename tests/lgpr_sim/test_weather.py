@@ -109,18 +109,24 @@ def _deep_pipe_echo(weather: str, **changes: float) -> tuple[float, float]:
     """Peak amplitude and time [ns] of a metal pipe 1.8 m deep, background removed."""
     radar = RadarConfig(noise_std=0.0, gain_jitter=0.0, time_zero_jitter_ns=0.0)
     base = dict(
-        route=straight_route(40.0), lanes=1, pipes_per_100m=0.0, scatterers_per_m2=0.0,
+        route=straight_route(40.0),
+        lanes=1,
+        pipes_per_100m=0.0,
+        scatterers_per_m2=0.0,
         repairs_per_km=0.0,
-    )  # fmt: skip
+    )
     pipe = PipeSpec(s=20.0, u=0.0, depth=1.8, radius=0.15, angle_deg=0.0, length=30.0)
     poses = np.array([[20.0, 0.0, 0.0]])
     with_pipe, without = (
         simulate_scans(
             generate_world(WorldConfig(**base, pipes=p), np.random.default_rng(0)),
-            get_weather(weather, **changes), poses, radar, np.random.default_rng(0),
+            get_weather(weather, **changes),
+            poses,
+            radar,
+            np.random.default_rng(0),
         )[0, 5]
         for p in ((pipe,), ())
-    )  # fmt: skip
+    )
     echo = np.abs(with_pipe - without)
     return float(echo.max()), float(radar.times_ns[np.argmax(echo)])
 

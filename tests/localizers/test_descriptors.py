@@ -132,11 +132,19 @@ def test_vectorised_hog_equals_scikit_image() -> None:
     rng = np.random.default_rng(0)
     images = rng.normal(size=(3, 16, 96)).astype(np.float32)
     ours = hog(images, (4, 16), (2, 2), 9)
-    ref = np.stack([
-        skimage_hog(im, orientations=9, pixels_per_cell=(4, 16), cells_per_block=(2, 2),
-                    block_norm="L2-Hys", feature_vector=True)
-        for im in images
-    ])  # fmt: skip
+    ref = np.stack(
+        [
+            skimage_hog(
+                im,
+                orientations=9,
+                pixels_per_cell=(4, 16),
+                cells_per_block=(2, 2),
+                block_norm="L2-Hys",
+                feature_vector=True,
+            )
+            for im in images
+        ]
+    )
     np.testing.assert_allclose(ours, ref, atol=1e-6)
 
 

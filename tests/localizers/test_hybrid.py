@@ -87,9 +87,11 @@ def test_recovers_from_kidnapping_where_the_filter_alone_does_not(world) -> None
     hybrid = recovered_after(pos, conf, true, KIDNAP_AT)
     assert hybrid is not None and hybrid <= 30  # 23-24 over six generator seeds
     pf = ParticleFilterLocalizer(
-        world["map"], world["positions"], ParticleFilterConfig(n_particles=N_PARTICLES),
+        world["map"],
+        world["positions"],
+        ParticleFilterConfig(n_particles=N_PARTICLES),
         rng=np.random.default_rng(3),
-    )  # fmt: skip
+    )
     pf_pos, pf_conf, _ = run(pf, scans, odo, 10.0)
     alone = recovered_after(pf_pos, pf_conf, true, KIDNAP_AT)
     assert alone is None or alone > 40  # 55-111 or never over the same six
@@ -254,8 +256,12 @@ def test_born_particles_carry_their_mass_and_no_more() -> None:
     ],
 )
 def test_births_are_validated(kwargs: dict, match: str) -> None:
-    base = {"centres_m": np.array([1.0, 2.0]), "weights": np.array([0.5, 0.5]), "std_m": 0.5,
-            "rate": 0.1}  # fmt: skip
+    base = {
+        "centres_m": np.array([1.0, 2.0]),
+        "weights": np.array([0.5, 0.5]),
+        "std_m": 0.5,
+        "rate": 0.1,
+    }
     with pytest.raises(ConfigError, match=match):
         Births(**(base | kwargs))
 

@@ -57,8 +57,9 @@ def test_fixed16_lines_longer_than_a_tile_equal_the_loop(rng) -> None:
     """Speeds so high that a line spans more than a 512-frame tile (reach 601)."""
     s = rng.random((4, 1200), dtype=np.float32)
     s[0] = -1.0
-    cfg = SequenceMatchConfig(dl=3, v_min=290.0, v_max=300.0, v_step=10.0, top_k=3, exclusion=0,
-                              precision="fixed16")  # fmt: skip
+    cfg = SequenceMatchConfig(
+        dl=3, v_min=290.0, v_max=300.0, v_step=10.0, top_k=3, exclusion=0, precision="fixed16"
+    )
     fast, slow = match_sequences(s, cfg), match_sequences_loop(s, cfg)
     np.testing.assert_array_equal(fast.indices, slow.indices)
     np.testing.assert_array_equal(fast.scores, slow.scores)

@@ -88,8 +88,9 @@ def test_chance_recall_by_hand_and_by_simulation() -> None:
     from localizers.metrics import chance_recall
 
     assert chance_recall(100, 1, 0) == pytest.approx(0.01)
-    assert chance_recall(21, 1, 10, contiguous=True) == pytest.approx(np.mean(
-        [(min(t + 10, 20) - max(t - 10, 0) + 1) / 21 for t in range(21)]))  # fmt: skip
+    assert chance_recall(21, 1, 10, contiguous=True) == pytest.approx(
+        np.mean([(min(t + 10, 20) - max(t - 10, 0) + 1) / 21 for t in range(21)])
+    )
     rng = np.random.default_rng(0)
     n, k, tol = 120, 5, 3
     truth = rng.integers(0, n, 20_000)

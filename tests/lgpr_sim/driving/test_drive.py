@@ -68,8 +68,9 @@ def test_lane_change_ends_in_target_lane(route):
 
 
 def test_follows_speed_profile_at_realistic_acceleration():
-    profile = SpeedProfile(speeds=(14.0, 20.0, 16.0), at=(0.0, 30.0, 200.0), accel=1.0,
-                           decel=1.5, variation=0.0)  # fmt: skip
+    profile = SpeedProfile(
+        speeds=(14.0, 20.0, 16.0), at=(0.0, 30.0, 200.0), accel=1.0, decel=1.5, variation=0.0
+    )
     traj, _, _ = _drive(straight_route(320.0), DrivePlan(speed=profile, wander_std=0.0))
     acc = np.gradient(traj.speed, traj.t)
     assert acc.max() < 1.1 and acc.min() > -1.6
@@ -93,8 +94,10 @@ def test_curved_route_lane_keeping_and_continuity(route):
 
 def test_100hz_close_to_1khz():
     change = (LaneChange(at=50.0, to_lane=1),)
-    plans = [DrivePlan(speed=STEADY, wander_std=0.0, lane_changes=change, sim_rate_hz=r)
-             for r in (100.0, 1000.0)]  # fmt: skip
+    plans = [
+        DrivePlan(speed=STEADY, wander_std=0.0, lane_changes=change, sim_rate_hz=r)
+        for r in (100.0, 1000.0)
+    ]
     (a, _, _), (b, _, _) = (_drive(CURVY, p) for p in plans)
     # Compare positions at the same travelled distance.
     a_d = a.distance[a.distance <= b.distance[-1]]  # where both drives exist
@@ -114,8 +117,11 @@ def test_same_seed_same_drive():
 
 
 def test_random_lane_changes_are_valid():
-    plan = DrivePlan(speed=constant_speed(15.0), random_lane_changes_per_km=20.0,
-                     lane_changes=(LaneChange(at=120.0, to_lane=1),))  # fmt: skip
+    plan = DrivePlan(
+        speed=constant_speed(15.0),
+        random_lane_changes_per_km=20.0,
+        lane_changes=(LaneChange(at=120.0, to_lane=1),),
+    )
     for seed in range(5):
         traj, _, _ = _drive(STRAIGHT, plan, seed=seed)
         lanes = [plan.start_lane] + [lc.to_lane for lc in traj.lane_changes]

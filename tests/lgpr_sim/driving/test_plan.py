@@ -57,9 +57,12 @@ def test_config_errors_name_the_value():
 
 def test_from_dict_nested():
     plan = DrivePlan.from_dict(
-        {"start_lane": 1, "speed": {"speeds": [10, 20], "at": [0, 50]},
-         "lane_changes": [{"at": 80.0, "to_lane": 0}]}
-    )  # fmt: skip
+        {
+            "start_lane": 1,
+            "speed": {"speeds": [10, 20], "at": [0, 50]},
+            "lane_changes": [{"at": 80.0, "to_lane": 0}],
+        }
+    )
     assert plan.speed.speeds == (10, 20)
     assert plan.lane_changes == (LaneChange(at=80.0, to_lane=0),)
 
