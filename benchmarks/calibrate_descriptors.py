@@ -34,6 +34,7 @@ from lgpr_sim.driving import DrivePlan, constant_speed, make_run
 from localizers.descriptors.catalog import get_descriptor
 from localizers.metrics import paper_recall_at_k
 from localizers.sequence.matching import SequenceMatchConfig, match_sequences
+from localizers.sequence.rerank import RerankConfig, rerank_matches
 from localizers.sequence.similarity import ncc_matrix
 
 QUERIES = {"sunny": ("sunny", 1), "rainy": ("rainy", 1), "snowy": ("snowy", 1)}
@@ -65,12 +66,14 @@ FIELD = {
 
 
 def recall_figures(
-    map_run, query_run, descriptors, step: int = 20, seq: bool = False
+    map_run, query_run, descriptors, step: int = 20, seq: tuple[int, ...] = ()
 ) -> dict[str, list[float]]:
     """Single-scan Recall@K (``KS``) per descriptor, paper protocol.
 
-    With ``seq``, also ``<descriptor>+seq10``: sequence matching (dl 10, Table I
-    speeds, plain top-15, no reranking; ``localizers.sequence.match_sequences``).
+    With sequence lengths ``seq``, also ``<descriptor>+seq<L>`` (sequence matching,
+    ``dl = L``, Table I speeds, plain top-15; ``localizers.sequence.match_sequences``)
+    and ``<descriptor>+seq<L>+rerank`` (the same top-15 after the default motion
+    reranker, ``localizers.sequence.rerank_matches``).
     """
     m, q = frames(map_run, step), frames(query_run, step)
     out = {}
@@ -79,10 +82,19 @@ def recall_figures(
         sim = ncc_matrix(desc.extract(q.scans), desc.extract(m.scans))
         top = np.argsort(-sim, axis=1, kind="stable")[:, : max(KS)]
         out[name] = [float(x) for x in paper_recall_at_k(top, q.s, m.s, ks=KS)]
-        if seq:
-            matched = match_sequences(sim, SequenceMatchConfig(dl=10))
+        for length in seq:
+            matched = match_sequences(sim, SequenceMatchConfig(dl=length))
             got = paper_recall_at_k(matched.indices[:, : max(KS)], q.s, m.s, ks=KS)
-            out[f"{name}+seq10"] = [float(x) for x in got]
+            out[f"{name}+seq{length}"] = [float(x) for x in got]
+            reranked, _ = rerank_matches(
+                matched.indices,
+                matched.scores,
+                RerankConfig(),
+                speeds=matched.speeds,
+                distinctness=matched.distinctness,
+            )
+            got = paper_recall_at_k(reranked[:, : max(KS)], q.s, m.s, ks=KS)
+            out[f"{name}+seq{length}+rerank"] = [float(x) for x in got]
     out["chance"] = [min(1.0, 11.0 * k / len(m.s)) for k in KS]
     return out
 
@@ -95,7 +107,7 @@ def seed_figures(
     descriptors: list[str],
     changes: dict[str, dict],
     radar_changes: dict[str, float] | None = None,
-    seq: bool = False,
+    seq: tuple[int, ...] = (),
 ) -> dict[str, dict[str, list[float]]]:
     """Figures of every query on the world of ``seed``."""
     world_rng, run_rng = np.random.default_rng(seed).spawn(2)
@@ -137,9 +149,16 @@ def main() -> None:
         help="change a RadarConfig field for every run (exploration only)",
     )
     parser.add_argument(
-        "--seq", action="store_true", help="also sequence matching, dl 10 (not calibrated on)"
+        "--seq",
+        type=int,
+        nargs="*",
+        default=None,
+        metavar="L",
+        help="also sequence matching at these lengths, with and without reranking "
+        "(not calibrated on; bare --seq: 5 10 15 25)",
     )
     args = parser.parse_args()
+    seq_lengths = () if args.seq is None else tuple(args.seq or (5, 10, 15, 25))
     radar_changes = {k: float(v) for k, v in (item.split("=", 1) for item in args.radar)}
     changes: dict[str, dict] = {}
     for item in args.set:
@@ -164,7 +183,7 @@ def main() -> None:
             args.descriptors,
             changes,
             radar_changes,
-            args.seq,
+            seq_lengths,
         )
         for query, per in figs.items():
             for desc, values in per.items():

@@ -25,7 +25,7 @@ from .config import check_reset_options, resolve_config
 RESET_OPTIONS = ("world_seed", "weather", "lane", "start_s", "lateral_offset")
 #: Most worlds (map and localizer, about 100 MB each at full size) an env keeps; it keeps
 #: ``min(max(4, n_worlds), WORLDS_KEPT_MAX)``, so a training env never rebuilds one.
-WORLDS_KEPT_MAX = 32
+WORLDS_KEPT_MAX = 64
 INTERVAL_SCALE_M = 100.0  # [m] interval widths are reported as width / this, clipped to 1
 SCAN_STREAM = 0x7363616E  # "scan": SeedSequence entropy of the per-batch scan generators
 
