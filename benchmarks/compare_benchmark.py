@@ -41,19 +41,8 @@ def emit(name: str, value: float, unit: str, **context: object) -> None:
 def run_tree(tree: Path, out: Path, args: argparse.Namespace) -> float:
     """``lgpr-sim benchmark`` of ``tree`` into ``out``; its wall time [s]."""
     env = dict(os.environ, PYTHONPATH=str(tree), MPLBACKEND="Agg")
-    cmd = [
-        sys.executable,
-        "-m",
-        "lgpr_eval.cli",
-        "benchmark",
-        "--length",
-        str(args.length),
-        "--seeds",
-        *map(str, args.seeds),
-        "--out",
-        str(out),
-        "--no-progress",
-    ]
+    cmd = [sys.executable, *f"-m lgpr_eval.cli benchmark --length {args.length}".split()]
+    cmd += ["--seeds", *map(str, args.seeds), "--out", str(out), "--no-progress"]
     t0 = time.perf_counter()
     subprocess.run(cmd, env=env, cwd=tempfile.gettempdir(), check=True, capture_output=True)
     return time.perf_counter() - t0
