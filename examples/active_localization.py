@@ -60,6 +60,35 @@ def make_env(env_id: str, small: bool, **kwargs: object) -> gym.Env:
     return gym.make(env_id, **({**SMALL, **kwargs} if small else kwargs))
 
 
+class LostTimerShaping(gym.Wrapper):
+    """Potential-based shaping of the training reward (Ng, Harada and Russell, ICML 1999).
+
+    ``r + gamma Phi(s') - Phi(s)`` with ``Phi(s) = -lost * f``, ``f`` the observation's
+    time since the localizer was last confident as a fraction of ``lost_time_s``
+    (entry 3), and ``Phi = 0`` at termination: the cost of the lost limit is felt
+    step by step while the localizer is not confident, and refunded when it relocks,
+    instead of arriving once, up to ``lost_time_s`` later, beyond the discount's
+    horizon. Shaping of this form leaves the optimal policy unchanged. Training only:
+    the table scores every policy on the env's own reward.
+    """
+
+    def __init__(self, env: gym.Env, gamma: float, weight: float) -> None:
+        super().__init__(env)
+        self.gamma, self.weight, self._phi = gamma, weight, 0.0
+
+    def reset(self, **kwargs: object) -> tuple[np.ndarray, dict]:
+        obs, info = self.env.reset(**kwargs)
+        self._phi = -self.weight * float(obs[3])
+        return obs, info
+
+    def step(self, action: int) -> tuple[np.ndarray, float, bool, bool, dict]:
+        obs, reward, terminated, truncated, info = self.env.step(action)
+        phi = 0.0 if terminated else -self.weight * float(obs[3])
+        shaped = float(reward) + self.gamma * phi - self._phi
+        self._phi = phi
+        return obs, shaped, terminated, truncated, info
+
+
 def train_ppo(args: argparse.Namespace) -> tuple[object, list[tuple[int, float]]]:
     """PPO (stable-baselines3) on the training worlds; returns the model and the
     training curve ``(timestep at episode end, episode return)``."""
@@ -69,7 +98,9 @@ def train_ppo(args: argparse.Namespace) -> tuple[object, list[tuple[int, float]]
     env = make_env(
         args.env_id, args.small, world_seed=args.train_world_seed, n_worlds=args.train_worlds
     )
-    env = Monitor(env)
+    env = Monitor(env)  # records the env's own returns (the learning curve)
+    if args.shaping:
+        env = LostTimerShaping(env, args.gamma, env.unwrapped.config.reward.lost)
     lr = args.learning_rate
     schedule = (lambda remaining: lr * remaining) if args.lr_decay else lr
     model = PPO(
@@ -189,6 +220,7 @@ def main() -> None:
     p.add_argument("--learning-rate", type=float, default=3e-4, help="PPO learning rate")
     p.add_argument("--lr-decay", action="store_true", help="decay the learning rate linearly to 0")
     p.add_argument("--gamma", type=float, default=0.99, help="PPO discount")
+    p.add_argument("--shaping", action="store_true", help="train on the lost-timer shaped reward")
     p.add_argument("--ent-coef", type=float, default=0.01, help="PPO entropy coefficient")
     p.add_argument("--train-world-seed", type=int, default=0)
     p.add_argument("--train-worlds", type=int, default=16)

@@ -113,9 +113,9 @@ def test_weather_preset_then_file_then_set(tmp_path) -> None:
 
     path = tmp_path / "w.json"
     path.write_text(json.dumps({"rain_mm": 20, "hours_since_rain": 3}))
+    sets = "--set hours_since_rain=6,temperature_c=4 --set surface_water_mm=0.5".split()
     args = _subparsers()["simulate"].parse_args(
-        [*TINY, *"--out x --weather rainy --weather-file".split(), str(path)]
-        + "--set hours_since_rain=6,temperature_c=4 --set surface_water_mm=0.5".split()
+        [*TINY, *"--out x --weather rainy --weather-file".split(), str(path), *sets]
     )
     weather = weather_from_args(args)
     rainy = get_weather("rainy")
@@ -171,8 +171,12 @@ def test_progress_bars_in_a_log_are_overall_only(capsys) -> None:
 def test_demo_in_a_log_prints_the_table_then_the_paths(tmp_path) -> None:
     out = tmp_path / "demo"
     done = subprocess.run(
-        [sys.executable, *"-m lgpr_eval.cli demo --length 80 --lanes 2".split()]
-        + [*"--no-curved --frame-step 10 --out".split(), str(out)],
+        [
+            sys.executable,
+            *"-m lgpr_eval.cli demo --length 80 --lanes 2 --no-curved".split(),
+            *"--frame-step 10 --out".split(),
+            str(out),
+        ],
         capture_output=True,
         text=True,
         env={**os.environ, "MPLBACKEND": "Agg"},
