@@ -98,9 +98,9 @@ def train_ppo(args: argparse.Namespace) -> tuple[object, list[tuple[int, float]]
     env = make_env(
         args.env_id, args.small, world_seed=args.train_world_seed, n_worlds=args.train_worlds
     )
-    env = Monitor(env)  # records the env's own returns (the learning curve)
+    monitor = env = Monitor(env)  # records the env's own returns (the learning curve)
     if args.shaping:
-        env = LostTimerShaping(env, args.gamma, env.unwrapped.config.reward.lost)
+        env = LostTimerShaping(monitor, args.gamma, monitor.unwrapped.config.reward.lost)
     lr = args.learning_rate
     schedule = (lambda remaining: lr * remaining) if args.lr_decay else lr
     model = PPO(
@@ -120,8 +120,9 @@ def train_ppo(args: argparse.Namespace) -> tuple[object, list[tuple[int, float]]
     t0 = time.perf_counter()
     model.learn(total_timesteps=args.timesteps, progress_bar=False)
     print(f"PPO: {args.timesteps} timesteps in {time.perf_counter() - t0:.0f} s", flush=True)
-    ends = np.cumsum(env.get_episode_lengths())
-    curve = [(int(t), float(r)) for t, r in zip(ends, env.get_episode_rewards(), strict=True)]
+    ends = np.cumsum(monitor.get_episode_lengths())
+    rewards = monitor.get_episode_rewards()
+    curve = [(int(t), float(r)) for t, r in zip(ends, rewards, strict=True)]
     return model, curve
 
 
