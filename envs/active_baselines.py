@@ -6,17 +6,21 @@ a meta-action index. :func:`random_policy`, :func:`keep_lane_policy` and
 env's docstring). :func:`evaluate` runs a policy for a number of episodes on
 each of the given world seeds and returns one :class:`EpisodeResult` per
 episode; :func:`summarise` turns them into the table's mean and spread over
-world seeds.
+world seeds. :class:`LostTimerShaping` is a learner's training reward (potential-based
+shaping of the lost timer).
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
+from typing import Any
 
 import gymnasium as gym
 import numpy as np
 from numpy.typing import NDArray
+
+from lgpr_common import ConfigError, check_positive, check_range
 
 from .active_config import ActiveLocalizationConfig
 
@@ -196,3 +200,47 @@ def summarise(results: Sequence[EpisodeResult]) -> dict[str, float]:
     out["lost_fraction"] = float(np.mean([r.end == "lost" for r in results]))
     out["finished_fraction"] = float(np.mean([r.end == "route_end" for r in results]))
     return out
+
+
+class LostTimerShaping(gym.Wrapper):
+    """Potential-based shaping of a learner's training reward (Ng, Harada and Russell, ICML 1999).
+
+    ``r + gamma Phi(s') - Phi(s)`` with ``Phi(s) = -lost * f``, ``f`` the observation's
+    time since the localizer was last confident as a fraction of ``lost_time_s``
+    (entry 3), and ``Phi = 0`` at termination: the cost of the lost limit is felt
+    step by step while the localizer is not confident, and refunded when it relocks,
+    instead of arriving once, up to ``lost_time_s`` later (100 steps by default, the
+    horizon of a 0.99 discount). Shaping of this form leaves the optimal policy
+    unchanged (the terms telescope). For training only: evaluation scores every
+    policy on the env's own reward (``examples/active_localization.py --shaping``).
+
+    Parameters
+    ----------
+    env : gymnasium.Env
+        An :class:`~envs.active.ActiveLocalizationEnv`, possibly wrapped.
+    gamma : float
+        The learner's discount, in (0, 1].
+    weight : float
+        ``Phi``'s scale, >= 0 (the env's ``reward.lost``: the lost penalty spread over
+        the lost timer).
+    """
+
+    def __init__(self, env: gym.Env, gamma: float, weight: float) -> None:
+        super().__init__(env)
+        check_range("gamma", gamma, 0.0, 1.0)
+        if gamma <= 0.0:
+            raise ConfigError(f"gamma must lie in (0, 1], got {gamma!r}")
+        check_positive("weight", weight, allow_zero=True)
+        self.gamma, self.weight, self._phi = float(gamma), float(weight), 0.0
+
+    def reset(self, **kwargs: Any) -> tuple[NDArray[np.float32], dict[str, Any]]:
+        obs, info = self.env.reset(**kwargs)
+        self._phi = -self.weight * float(obs[3])
+        return obs, info
+
+    def step(self, action: Any) -> tuple[NDArray[np.float32], float, bool, bool, dict[str, Any]]:
+        obs, reward, terminated, truncated, info = self.env.step(action)
+        phi = 0.0 if terminated else -self.weight * float(obs[3])
+        shaped = float(reward) + self.gamma * phi - self._phi
+        self._phi = phi
+        return obs, shaped, terminated, truncated, info

@@ -2,8 +2,18 @@
 
 Run from the repository root (PPO needs the test extra, ``pip install -e .[test]``)::
 
-    OMP_NUM_THREADS=1 nice -n 10 python examples/active_localization.py \\
-        --timesteps 80000 --train-worlds 16 --out runs/active_localization
+    OMP_NUM_THREADS=1 python examples/active_localization.py --out runs/active_localization
+
+(about 17 min of training and 3 min of evaluation on one core of a 2-core AMD EPYC;
+the 48 training worlds stay in memory, about 4.5 GB).
+
+Training. PPO (stable-baselines3, ``MlpPolicy``) for ``--timesteps`` steps in
+``--n-steps`` rollouts, learning rate decayed linearly to 0 (``--no-lr-decay``:
+constant), on the env's reward plus the potential-based shaping of the lost timer
+(:class:`envs.active_baselines.LostTimerShaping`; ``--no-shaping``: the env's reward
+alone). The shaping leaves the optimal policy unchanged but tells the learner at once
+what the lost limit will cost up to 100 steps later; without it PPO learned to drive
+fast and to follow the map late (``docs/active_localization.md``).
 
 Protocol. PPO trains on worlds ``--train-world-seed .. + --train-worlds - 1``
 (the env draws one per episode); every policy is then evaluated on the
@@ -37,6 +47,7 @@ import numpy as np
 import envs  # noqa: F401  (registers the ids)
 from envs.active_baselines import (
     EpisodeResult,
+    LostTimerShaping,
     Policy,
     evaluate,
     heuristic_policy,
@@ -58,35 +69,6 @@ SMALL = {
 
 def make_env(env_id: str, small: bool, **kwargs: object) -> gym.Env:
     return gym.make(env_id, **({**SMALL, **kwargs} if small else kwargs))
-
-
-class LostTimerShaping(gym.Wrapper):
-    """Potential-based shaping of the training reward (Ng, Harada and Russell, ICML 1999).
-
-    ``r + gamma Phi(s') - Phi(s)`` with ``Phi(s) = -lost * f``, ``f`` the observation's
-    time since the localizer was last confident as a fraction of ``lost_time_s``
-    (entry 3), and ``Phi = 0`` at termination: the cost of the lost limit is felt
-    step by step while the localizer is not confident, and refunded when it relocks,
-    instead of arriving once, up to ``lost_time_s`` later, beyond the discount's
-    horizon. Shaping of this form leaves the optimal policy unchanged. Training only:
-    the table scores every policy on the env's own reward.
-    """
-
-    def __init__(self, env: gym.Env, gamma: float, weight: float) -> None:
-        super().__init__(env)
-        self.gamma, self.weight, self._phi = gamma, weight, 0.0
-
-    def reset(self, **kwargs: object) -> tuple[np.ndarray, dict]:
-        obs, info = self.env.reset(**kwargs)
-        self._phi = -self.weight * float(obs[3])
-        return obs, info
-
-    def step(self, action: int) -> tuple[np.ndarray, float, bool, bool, dict]:
-        obs, reward, terminated, truncated, info = self.env.step(action)
-        phi = 0.0 if terminated else -self.weight * float(obs[3])
-        shaped = float(reward) + self.gamma * phi - self._phi
-        self._phi = phi
-        return obs, shaped, terminated, truncated, info
 
 
 def train_ppo(args: argparse.Namespace) -> tuple[object, list[tuple[int, float]]]:
@@ -215,23 +197,37 @@ def plot_episode(episodes: dict[str, EpisodeResult], lane_width: float, path: Pa
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--env-id", default=ENV_ID)
-    p.add_argument("--timesteps", type=int, default=80_000, help="PPO timesteps (0: no PPO)")
-    p.add_argument("--n-steps", type=int, default=2048, help="PPO rollout length")
+    p.add_argument("--timesteps", type=int, default=200_000, help="PPO timesteps (0: no PPO)")
+    p.add_argument("--n-steps", type=int, default=4096, help="PPO rollout length")
     p.add_argument("--batch-size", type=int, default=256, help="PPO minibatch size")
     p.add_argument("--learning-rate", type=float, default=3e-4, help="PPO learning rate")
-    p.add_argument("--lr-decay", action="store_true", help="decay the learning rate linearly to 0")
+    p.add_argument(
+        "--lr-decay",
+        action=argparse.BooleanOptionalAction,
+        default=True,
+        help="decay the learning rate linearly to 0",
+    )
     p.add_argument("--gamma", type=float, default=0.99, help="PPO discount")
-    p.add_argument("--shaping", action="store_true", help="train on the lost-timer shaped reward")
+    p.add_argument(
+        "--shaping",
+        action=argparse.BooleanOptionalAction,
+        default=True,
+        help="train on the lost-timer shaped reward",
+    )
     p.add_argument("--ent-coef", type=float, default=0.01, help="PPO entropy coefficient")
     p.add_argument("--train-world-seed", type=int, default=0)
-    p.add_argument("--train-worlds", type=int, default=16)
+    p.add_argument("--train-worlds", type=int, default=None, help="48 (4 with --small)")
     p.add_argument("--eval-world-seed", type=int, default=1000)
-    p.add_argument("--eval-worlds", type=int, default=5)
+    p.add_argument("--eval-worlds", type=int, default=None, help="10 (2 with --small)")
     p.add_argument("--episodes", type=int, default=3, help="evaluation episodes per world")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--small", action="store_true", help="small settings (smoke test)")
     p.add_argument("--out", type=Path, default=Path("runs/active_localization"))
     args = p.parse_args()
+    if args.train_worlds is None:
+        args.train_worlds = 4 if args.small else 48
+    if args.eval_worlds is None:
+        args.eval_worlds = 2 if args.small else 10
     args.out.mkdir(parents=True, exist_ok=True)
     eval_seeds = list(range(args.eval_world_seed, args.eval_world_seed + args.eval_worlds))
     if set(eval_seeds) & set(

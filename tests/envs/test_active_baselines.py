@@ -11,6 +11,7 @@ from envs.active_baselines import (
     LANE_LEFT,
     LANE_RIGHT,
     SLOWER,
+    LostTimerShaping,
     ObsLayout,
     evaluate,
     heuristic_policy,
@@ -90,3 +91,49 @@ def test_a_few_ppo_steps_on_the_task(tmp_path, monkeypatch):
     assert model.num_timesteps >= 128
     obs, _ = env.reset(seed=1)
     assert env.action_space.contains(int(model.predict(obs, deterministic=True)[0]))
+
+
+class _LostTimerEnv(gym.Env):
+    """Entry 3 of the observation follows a script; the reward is 1 per step."""
+
+    observation_space = gym.spaces.Box(-1.0, 1.0, (4,), np.float32)
+    action_space = gym.spaces.Discrete(1)
+
+    def __init__(self, fractions, terminal_at):
+        self.fractions, self.terminal_at = fractions, terminal_at
+
+    def _obs(self):
+        obs = np.zeros(4, np.float32)
+        obs[3] = self.fractions[self.k]
+        return obs
+
+    def reset(self, *, seed=None, options=None):
+        super().reset(seed=seed)
+        self.k = 0
+        return self._obs(), {}
+
+    def step(self, action):
+        self.k += 1
+        return self._obs(), 1.0, self.k == self.terminal_at, False, {}
+
+
+def test_lost_timer_shaping_is_potential_based_and_refunded_at_termination():
+    fractions = [0.0, 0.1, 0.2, 0.3, 0.0, 0.1, 0.5]
+    gamma, weight = 0.9, 5.0
+    env = LostTimerShaping(_LostTimerEnv(fractions, terminal_at=6), gamma, weight)
+    env.reset()
+    shaped = [env.step(0)[1] for _ in range(6)]
+    phi = [-weight * f for f in fractions[:6]] + [0.0]  # Phi is 0 at the terminal state
+    expected = [1.0 + gamma * phi[k + 1] - phi[k] for k in range(6)]
+    np.testing.assert_allclose(shaped, expected, rtol=1e-6)
+    # Each step spent not confident costs; relocking (the fraction back to 0) pays it back.
+    assert max(shaped[:3]) < 1.0 < shaped[3]
+    # Discounted, the shaping terms telescope to gamma^T Phi(s_T) - Phi(s_0) = 0 here.
+    discounted = sum(gamma**k * (r - 1.0) for k, r in enumerate(shaped))
+    assert abs(discounted - (gamma**6 * phi[6] - phi[0])) < 1e-6
+
+
+@pytest.mark.parametrize(("gamma", "weight"), [(0.0, 1.0), (1.5, 1.0), (0.99, -1.0)])
+def test_lost_timer_shaping_refuses_bad_settings(gamma, weight):
+    with pytest.raises(ValueError, match=r"gamma|weight"):
+        LostTimerShaping(_LostTimerEnv([0.0, 0.0], 1), gamma, weight)
