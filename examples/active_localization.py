@@ -12,8 +12,9 @@ Training. PPO (stable-baselines3, ``MlpPolicy``) for ``--timesteps`` steps in
 constant), on the env's reward plus the potential-based shaping of the lost timer
 (:class:`envs.active_baselines.LostTimerShaping`; ``--no-shaping``: the env's reward
 alone). The shaping leaves the optimal policy unchanged but tells the learner at once
-what the lost limit will cost up to 100 steps later; without it PPO learned to drive
-fast and to follow the map late (``docs/active_localization.md``).
+what the lost limit will cost up to 100 steps later. In the runs measured it raised
+PPO's held-out return from about 15 to 18.5 (mean of three training seeds, 15.7-22.0,
+against the heuristic's 19.0; ``docs/active_localization.md``).
 
 Protocol. PPO trains on worlds ``--train-world-seed .. + --train-worlds - 1``
 (the env draws one per episode); every policy is then evaluated on the
