@@ -4,7 +4,7 @@ Run from the repository root (PPO needs the test extra, ``pip install -e .[test]
 
     OMP_NUM_THREADS=1 python examples/active_localization.py --out runs/active_localization
 
-(about 17 min of training and 3 min of evaluation on one core of a 2-core AMD EPYC;
+(about 30 min of training and 3 min of evaluation on one core of a 2-core AMD EPYC;
 the 48 training worlds stay in memory, about 4.5 GB).
 
 Training. PPO (stable-baselines3, ``MlpPolicy``) for ``--timesteps`` steps in
@@ -12,9 +12,9 @@ Training. PPO (stable-baselines3, ``MlpPolicy``) for ``--timesteps`` steps in
 constant), on the env's reward plus the potential-based shaping of the lost timer
 (:class:`envs.active_baselines.LostTimerShaping`; ``--no-shaping``: the env's reward
 alone). The shaping leaves the optimal policy unchanged but tells the learner at once
-what the lost limit will cost up to 100 steps later. In the runs measured it raised
-PPO's held-out return from about 15 to 18.5 (mean of three training seeds, 15.7-22.0,
-against the heuristic's 19.0; ``docs/active_localization.md``).
+what the lost limit will cost up to 100 steps later. Measured on held-out worlds
+(``docs/active_localization.md``): 23.4 and 23.3 with training seeds 1 and 2 at these
+defaults against the heuristic's 19.0; at 200,000 steps 15.7-22.0 over three seeds.
 
 Protocol. PPO trains on worlds ``--train-world-seed .. + --train-worlds - 1``
 (the env draws one per episode); every policy is then evaluated on the
@@ -198,7 +198,7 @@ def plot_episode(episodes: dict[str, EpisodeResult], lane_width: float, path: Pa
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--env-id", default=ENV_ID)
-    p.add_argument("--timesteps", type=int, default=200_000, help="PPO timesteps (0: no PPO)")
+    p.add_argument("--timesteps", type=int, default=400_000, help="PPO timesteps (0: no PPO)")
     p.add_argument("--n-steps", type=int, default=4096, help="PPO rollout length")
     p.add_argument("--batch-size", type=int, default=256, help="PPO minibatch size")
     p.add_argument("--learning-rate", type=float, default=3e-4, help="PPO learning rate")
