@@ -23,7 +23,6 @@ from lgpr_common import (
     check_positive,
     check_range,
     config_from_dict,
-    config_to_dict,
 )
 from lgpr_sim.driving.sweeps import RecordingConfig
 from lgpr_sim.radar import RadarConfig
@@ -266,10 +265,10 @@ class ActiveLocalizationConfig:
         return config_from_dict(cls, data)
 
     def with_overrides(self, overrides: dict[str, Any]) -> ActiveLocalizationConfig:
-        """A copy with top-level fields replaced; plain dicts become nested configs."""
+        """A copy with fields replaced; a plain dict updates the nested config it names."""
         if not overrides:
             return self
-        return config_from_dict(type(self), {**config_to_dict(self), **overrides})
+        return config_from_dict(type(self), overrides, base=self)
 
 
 def _check_pair(name: str, value: object, lo: float, hi: float) -> None:

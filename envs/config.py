@@ -22,7 +22,6 @@ from lgpr_common import (
     check_positive,
     check_range,
     config_from_dict,
-    config_to_dict,
 )
 from lgpr_common.limits import check_bytes
 from lgpr_sim.driving.drive import check_drive_work
@@ -268,13 +267,13 @@ class LGPREnvConfig(FromDictMixin):
             )
 
     def with_overrides(self, overrides: dict[str, Any]) -> LGPREnvConfig:
-        """A copy with top-level fields replaced; plain dicts become nested configs.
+        """A copy with fields replaced; a plain dict updates the nested config it names.
 
         Unknown keys raise ``ValueError`` naming the key (as :meth:`from_dict`).
         """
         if not overrides:
             return self
-        return config_from_dict(type(self), {**config_to_dict(self), **overrides})
+        return config_from_dict(type(self), overrides, base=self)
 
 
 def _check_type(name: str, value: object, cls: type) -> None:

@@ -21,8 +21,13 @@ from lgpr_common.errors import ConfigError, ConfigTypeError
 T = TypeVar("T")
 
 
-def config_from_dict(cls: type[T], data: Mapping[str, Any]) -> T:
+def config_from_dict(cls: type[T], data: Mapping[str, Any], base: T | None = None) -> T:
     """Build the dataclass ``cls`` from ``data``, rejecting unknown keys.
+
+    Keys that ``data`` leaves out keep ``base``'s values (``None``: the
+    defaults). A nested mapping updates the sub-config it replaces, ``base``'s
+    or the field's default, so a parent's own defaults for a sub-config (the
+    hybrid's filter, an env's world) survive a partial dict.
 
     Raises
     ------
@@ -44,9 +49,15 @@ def config_from_dict(cls: type[T], data: Mapping[str, Any]) -> T:
     ...
     lgpr_common.errors.ConfigError: unknown key 'b' for C; allowed keys: a
     """
+    kwargs = _converted(cls, data, base)
+    return cls(**kwargs) if base is None else dataclasses.replace(base, **kwargs)  # type: ignore[type-var]
+
+
+def _converted(cls: type, data: Mapping[str, Any], base: Any) -> dict[str, Any]:
+    """Constructor arguments for ``cls`` from ``data`` (see :func:`config_from_dict`)."""
     if not isinstance(data, Mapping):
         raise ConfigTypeError(f"{cls.__name__} needs a mapping, got {type(data).__name__}")
-    fields = {f.name: f for f in dataclasses.fields(cls) if f.init}  # type: ignore[arg-type]
+    fields = {f.name: f for f in dataclasses.fields(cls) if f.init}
     unknown = sorted(set(data) - set(fields))
     if unknown:
         raise ConfigError(
@@ -54,8 +65,27 @@ def config_from_dict(cls: type[T], data: Mapping[str, Any]) -> T:
             f"allowed keys: {', '.join(sorted(fields))}"
         )
     hints = typing.get_type_hints(cls)
-    kwargs = {name: _convert(hints.get(name), value) for name, value in data.items()}
-    return cls(**kwargs)
+    kwargs = {}
+    for name, value in data.items():
+        current = getattr(base, name) if base is not None else _field_default(fields[name])
+        if isinstance(value, Mapping) and _is_config(current):
+            kwargs[name] = dataclasses.replace(current, **_converted(type(current), value, current))
+        else:
+            kwargs[name] = _convert(hints.get(name), value)
+    return kwargs
+
+
+def _field_default(field: dataclasses.Field) -> Any:
+    """The field's default value (``None`` without one)."""
+    if field.default is not dataclasses.MISSING:
+        return field.default
+    if field.default_factory is not dataclasses.MISSING:
+        return field.default_factory()
+    return None
+
+
+def _is_config(value: Any) -> bool:
+    return dataclasses.is_dataclass(value) and not isinstance(value, type)
 
 
 def config_to_dict(config: Any) -> dict[str, Any]:

@@ -274,3 +274,15 @@ def test_traffic_on_a_curved_road_replays_exactly():
     for (_, ia), (_, ib) in zip(a, b, strict=True):
         np.testing.assert_array_equal(ia["pose"], ib["pose"])
     assert a[-1][1]["kidnapped"] and not a[98][1]["kidnapped"]
+
+
+def test_overrides_update_the_nested_config_they_name() -> None:
+    from lgpr_sim.route import straight_route
+    from lgpr_sim.world import WorldConfig
+
+    base = LGPREnvConfig(world=WorldConfig(route=straight_route(300.0), lanes=3))
+    changed = base.with_overrides({"world": {"lanes": 2}})
+    assert changed.world == WorldConfig(route=straight_route(300.0), lanes=2)  # the route kept
+    assert (
+        LGPREnvConfig.from_dict({"world": {"lanes": 2}}).world.route == LGPREnvConfig().world.route
+    )

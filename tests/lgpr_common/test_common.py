@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 import pytest
@@ -19,6 +19,7 @@ from lgpr_common import (
     check_int,
     check_positive,
     check_range,
+    config_from_dict,
 )
 
 
@@ -91,3 +92,36 @@ def test_from_dict_recurses_and_round_trips() -> None:
         _Outer.from_dict({"inner": {"b": 1}})
     with pytest.raises(ConfigTypeError, match="needs a mapping"):
         _Outer.from_dict([1])  # type: ignore[arg-type]
+
+
+@dataclass(frozen=True)
+class _Pair(FromDictMixin):
+    a: int = 1
+    b: int = 2
+
+
+@dataclass(frozen=True)
+class _Parent(FromDictMixin):
+    """A parent whose sub-configs have their own defaults, unlike their classes'."""
+
+    pair: _Pair = field(default_factory=lambda: _Pair(a=10, b=20))
+    outer: _Outer = _Outer(inner=_Inner(5), limit=2.0)
+
+
+def test_a_partial_nested_dict_updates_the_parents_default_not_the_class_default() -> None:
+    cfg = _Parent.from_dict({"pair": {"b": 3}, "outer": {"inner": {}, "limit": 4.0}})
+    assert cfg.pair == _Pair(a=10, b=3)  # a from the parent's default, not _Pair's 1
+    assert cfg.outer == _Outer(inner=_Inner(5), limit=4.0)  # two levels down, too
+    assert _Parent.from_dict({}) == _Parent()
+    assert _Parent.from_dict(cfg.to_dict()) == cfg
+    with pytest.raises(ConfigError, match="unknown key 'c' for _Pair"):
+        _Parent.from_dict({"pair": {"c": 1}})
+    with pytest.raises(ConfigError, match="unknown key 'x' for _Inner"):
+        _Parent.from_dict({"outer": {"inner": {"x": 1}}})
+
+
+def test_from_dict_onto_a_base_keeps_what_the_dict_leaves_out() -> None:
+    base = _Parent(pair=_Pair(a=1, b=99))
+    cfg = config_from_dict(_Parent, {"pair": {"a": 7}}, base=base)
+    assert cfg == _Parent(pair=_Pair(a=7, b=99), outer=base.outer)
+    assert config_from_dict(_Parent, {}, base=base) == base
