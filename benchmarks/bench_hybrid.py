@@ -51,6 +51,7 @@ from localizers import (  # noqa: E402
     ParticleFilterConfig,
     ParticleFilterLocalizer,
     SequenceLocalizer,
+    hybrid_filter,
 )
 
 N_MAP, SHAPE, FRAME_M = 10_000, (4, 100), 0.1
@@ -131,9 +132,8 @@ def main() -> None:
         "blas_threads": os.environ["OPENBLAS_NUM_THREADS"],
     }
     pf_cfg = ParticleFilterConfig(n_particles=N_PARTICLES)
-    hybrid = HybridLocalizer(
-        map_scans, positions, HybridConfig(particle_filter=pf_cfg), rng=np.random.default_rng(1)
-    )
+    hybrid_cfg = HybridConfig(particle_filter=hybrid_filter(n_particles=N_PARTICLES))
+    hybrid = HybridLocalizer(map_scans, positions, hybrid_cfg, rng=np.random.default_rng(1))
     pf = ParticleFilterLocalizer(map_scans, positions, pf_cfg, rng=np.random.default_rng(1))
     for name, loc in (("hybrid_update_ms", hybrid), ("pf_update_ms", pf)):
         loc.set_start(np.random.default_rng(2), None, None)

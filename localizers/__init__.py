@@ -10,7 +10,7 @@ from localizers.descriptors.catalog import (
     get_descriptor,
     register_descriptor,
 )
-from localizers.hybrid import HybridConfig, HybridLocalizer
+from localizers.hybrid import HybridConfig, HybridLocalizer, hybrid_filter
 from localizers.particle_filter.filter import ParticleFilterConfig, ParticleFilterLocalizer
 from localizers.sequence.localizer import SequenceLocalizer
 from localizers.sequence.matching import SequenceMatchConfig, SequenceMatches, match_sequences
@@ -35,6 +35,7 @@ __all__ = [
     "SequenceMatches",
     "available_descriptors",
     "get_descriptor",
+    "hybrid_filter",
     "match_sequences",
     "ncc_against",
     "ncc_matrix",

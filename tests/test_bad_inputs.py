@@ -877,6 +877,7 @@ LOCALIZER_CONFIG_CASES = [
     ("pf motion inf", lambda: _pf(motion_noise_frac=INF), CE, ("motion_noise_frac", "finite")),
     ("pf lateral inf", lambda: _pf(max_lateral_m=INF), CE, ("max_lateral_m", "finite")),
     ("pf mode_bin 0", lambda: _pf(mode_bin_m=0.0), CE, ("mode_bin_m", "> 0")),
+    ("pf persist -1", lambda: _pf(switch_persist_lengths=-1.0), CE, ("switch_persist_lengths",)),
     ("pf descriptor rwa", lambda: _pf(descriptor="rwa"), UN, ("descriptor", "did you mean 'raw'")),
     ("pf mode 3d", lambda: _pf(mode="3d"), CE, ("mode", "'2d'")),
     ("pf resampler", lambda: _pf(resampler="best"), CE, ("resampler", "systematic")),

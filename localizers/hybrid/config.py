@@ -3,18 +3,52 @@
 A frozen dataclass validated on construction, composed of the particle
 filter's and the sequence matcher's own configs; see
 :mod:`localizers.hybrid.localizer` for the model the parameters belong to.
+
+The filter inside the hybrid (:func:`hybrid_filter`) differs from the plain
+filter's defaults in three fields. The plain filter must stay right on its
+own, and it finds a lost place again only by uniform injection. So it is
+built for robustness: half of all scans may be random measurements
+(``outlier_prob`` 0.5, so a wrong place loses at most ``log 2`` nats per
+correlation length), one frame's evidence is capped at 2 nats, and a far mode
+must hold its odds for a whole correlation length. In the hybrid, the matcher
+proposes the place again after any loss, so its filter can weigh the scans
+more sharply: ``outlier_prob`` 0.1, ``max_log_lr`` 3 and
+``switch_persist_lengths`` 0.5. On the tuning worlds (100, 101; 1.5 km;
+``benchmarks/eval_hybrid.py``) this made recovery from a kidnapping 30-50 %
+faster and the first fix from an unknown start 20-40 % faster, with the same
+false-fix counts. The lane change's p95 error rose from 2.5 to 3.0 m.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
+from typing import Any
 
 from lgpr_common import ConfigError, FromDictMixin
 from lgpr_common.checks import check_int, check_positive, check_range
 from localizers.particle_filter.config import ParticleFilterConfig
 from localizers.sequence.matching import SequenceMatchConfig
 
-__all__ = ["HybridConfig"]
+__all__ = ["HYBRID_FILTER", "HybridConfig", "hybrid_filter"]
+
+#: Where the hybrid's filter departs from the plain filter's defaults (module docstring).
+HYBRID_FILTER: dict[str, Any] = {
+    "outlier_prob": 0.1,
+    "max_log_lr": 3.0,
+    "switch_persist_lengths": 0.5,
+}
+
+
+def hybrid_filter(**changes: Any) -> ParticleFilterConfig:
+    """The particle filter's config inside the hybrid: :data:`HYBRID_FILTER`, then ``changes``.
+
+    Examples
+    --------
+    >>> cfg = hybrid_filter(n_particles=500)
+    >>> cfg.n_particles, cfg.outlier_prob, ParticleFilterConfig().outlier_prob
+    (500, 0.1, 0.5)
+    """
+    return ParticleFilterConfig(**(HYBRID_FILTER | changes))
 
 
 @dataclass(frozen=True)
@@ -26,6 +60,9 @@ class HybridConfig(FromDictMixin):
     particle_filter : ParticleFilterConfig
         The filter that tracks and decides (1D: one position per particle, as
         the matcher's lines; with ``row_dim`` 0 it shares its exact row per scan).
+        Default :func:`hybrid_filter`; a partial dict in :meth:`from_dict`
+        updates that default. Build one in Python with :func:`hybrid_filter`
+        (a bare ``ParticleFilterConfig(...)`` has the plain filter's evidence model).
     sequence : SequenceMatchConfig
         The streaming trajectory search whose candidates become proposals (causal).
     min_trust : float
@@ -73,14 +110,14 @@ class HybridConfig(FromDictMixin):
         with the filter (``full_rows``). >= 0.
     """
 
-    particle_filter: ParticleFilterConfig = ParticleFilterConfig()  # noqa: RUF009 (frozen)
+    particle_filter: ParticleFilterConfig = field(default_factory=hybrid_filter)
     sequence: SequenceMatchConfig = SequenceMatchConfig()  # noqa: RUF009 (frozen)
     min_trust: float = 0.1
     n_proposals: int = 2
     proposal_std_m: float = 0.5
     base_rate: float = 0.02
     lost_rate: float = 0.25
-    birth_mass: float = 0.3
+    birth_mass: float = 0.5
     agree_m: float = 2.0
     speed_tolerance: float = 1.0
     veto_trust: float = 0.6

@@ -19,7 +19,9 @@ uniformly over the free map; here the matcher supplies the places instead.
 Per frame
     1. The filter predicts with the odometry and measures the scan: the NCC
        of its centred descriptor with the map frames its particles touch, as
-       the plain filter does.
+       the plain filter does, but with a sharper likelihood and a shorter
+       switch rule (:func:`~localizers.hybrid.config.hybrid_filter`: the
+       matcher finds a lost place again, so its filter can afford them).
     2. The scan's similarity with the whole map, one row, goes into the
        streaming matcher: its top-K lines (where each ends now, its score and
        its speed) and the distinctness of the best one, the matcher's

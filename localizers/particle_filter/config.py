@@ -197,6 +197,11 @@ class ParticleFilterConfig(FromDictMixin):
         accumulated, decorrelation-tempered likelihood ratio of the two places,
         so this is a sequential likelihood-ratio test: frames that say nothing
         (both places standardised near 0) cannot reach it.
+    switch_persist_lengths : float
+        A far mode (a kidnap hypothesis, see ``drift_bound_frac``) must keep
+        those odds over this many correlation lengths of driving before the
+        estimate moves there (>= 0; 1: one stretch of look-alike ground cannot
+        do it alone).
     confident_std_m : float
         The estimate is flagged confident when the tracked mode's standard
         deviation is at most this [m] ...
@@ -271,6 +276,7 @@ class ParticleFilterConfig(FromDictMixin):
     mode_window_m: float = 2.0
     switch_frames: int = 5
     switch_log_odds: float = 3.0
+    switch_persist_lengths: float = 1.0
     confident_std_m: float = 1.0
     confident_mode_weight: float = 0.9
     confident_min_ratio: float = 0.75
@@ -413,6 +419,7 @@ _NON_NEGATIVE = (
     "drift_bound_frac",
     "confirm_lengths",
     "switch_log_odds",
+    "switch_persist_lengths",
     "correlation_length_m",
 )
 #: Float fields confined to an interval of [0, 1], written as the message states it.

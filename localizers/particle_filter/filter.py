@@ -236,7 +236,10 @@ class ParticleFilterLocalizer(Localizer):
         # The SNR the lost detector compares with: learnt only while it favours tracking.
         self.snr_ref = SnrEstimator(cfg.snr_init, cfg.snr_min, cfg.snr_max, cfg.snr_rate)
         self.tracker = ModeTracker(
-            cfg.mode_window_m, cfg.switch_frames, cfg.switch_log_odds, self.correlation_length_m
+            cfg.mode_window_m,
+            cfg.switch_frames,
+            cfg.switch_log_odds,
+            cfg.switch_persist_lengths * self.correlation_length_m,
         )
         self.lost_detector = LostDetector(cfg.lost_rate, cfg.lost_fast_rate)
         self.injection = InjectionController(cfg)

@@ -11,6 +11,7 @@ from scipy import ndimage
 
 from lgpr_common import ConfigError, ConfigTypeError, UnknownNameError
 from localizers import HybridConfig, HybridLocalizer, ParticleFilterConfig, ParticleFilterLocalizer
+from localizers.hybrid.config import HYBRID_FILTER, hybrid_filter
 from localizers.particle_filter.births import Births, prior_log_weights
 from localizers.particle_filter.measurement import MapMatcher, fit_projection
 from localizers.registry import LocalizerSettings, build_localizer
@@ -61,7 +62,7 @@ def kidnapped(world) -> tuple[NDArray, NDArray, NDArray]:
 
 
 def make(world, seed: int = 3, **changes) -> HybridLocalizer:
-    cfg = HybridConfig(particle_filter=ParticleFilterConfig(n_particles=N_PARTICLES), **changes)
+    cfg = HybridConfig(particle_filter=hybrid_filter(n_particles=N_PARTICLES), **changes)
     return HybridLocalizer(world["map"], world["positions"], cfg, rng=np.random.default_rng(seed))
 
 
@@ -85,7 +86,7 @@ def test_recovers_from_kidnapping_where_the_filter_alone_does_not(world) -> None
     pos, conf, _ = run(make(world), scans, odo, 10.0)
     assert np.abs(pos[20:KIDNAP_AT] - true[20:KIDNAP_AT]).max() < 1.0  # tracked first
     hybrid = recovered_after(pos, conf, true, KIDNAP_AT)
-    assert hybrid is not None and hybrid <= 30  # 23-24 over six generator seeds
+    assert hybrid is not None and hybrid <= 25  # 21 over six generator seeds
     pf = ParticleFilterLocalizer(
         world["map"],
         world["positions"],
@@ -98,6 +99,43 @@ def test_recovers_from_kidnapping_where_the_filter_alone_does_not(world) -> None
     # no confident wrong fix on the way, beyond the frame or two it takes to notice
     wrong = conf[KIDNAP_AT:] & (np.abs(pos - true)[KIDNAP_AT:] > 5.0)
     assert not wrong[3:].any()
+
+
+def test_the_sharper_filter_inside_the_hybrid_recovers_sooner_with_no_wrong_fix(world) -> None:
+    """HYBRID_FILTER against the plain filter's evidence model (outlier 0.5, cap 2, persist 1)."""
+    scans, odo, true = kidnapped(world)
+    plain = HybridConfig(
+        particle_filter=ParticleFilterConfig(n_particles=N_PARTICLES), birth_mass=0.3
+    )
+    frames = {}
+    for name, cfg in (("hybrid", make(world).config), ("plain evidence", plain)):
+        loc = HybridLocalizer(world["map"], world["positions"], cfg, rng=np.random.default_rng(3))
+        pos, conf, _ = run(loc, scans, odo, 10.0)
+        frames[name] = recovered_after(pos, conf, true, KIDNAP_AT)
+        wrong = conf[KIDNAP_AT:] & (np.abs(pos - true)[KIDNAP_AT:] > 5.0)
+        assert not wrong[3:].any(), name
+    assert frames["plain evidence"] is not None and frames["hybrid"] is not None
+    assert frames["hybrid"] <= frames["plain evidence"] - 5  # 21 against 30, six seeds
+
+
+def test_the_hybrids_filter_defaults_survive_partial_configs(world) -> None:
+    assert HybridConfig().particle_filter == hybrid_filter()
+    from_dict = HybridConfig.from_dict({"particle_filter": {"n_particles": 300}})
+    assert from_dict.particle_filter == hybrid_filter(n_particles=300)
+    for key, value in HYBRID_FILTER.items():
+        assert getattr(from_dict.particle_filter, key) == value
+        assert getattr(ParticleFilterConfig(), key) != value  # the plain filter is unchanged
+    assert HybridConfig.from_dict(from_dict.to_dict()) == from_dict
+    hyb = make(world)
+    length = hyb.filter.correlation_length_m
+    assert hyb.filter.tracker.persist_m == pytest.approx(0.5 * length)
+    plain = ParticleFilterLocalizer(
+        world["map"],
+        world["positions"],
+        ParticleFilterConfig(n_particles=50),
+        rng=np.random.default_rng(0),
+    )
+    assert plain.tracker.persist_m == pytest.approx(plain.correlation_length_m)
 
 
 def test_one_wrong_distinct_candidate_never_moves_the_estimate(world, monkeypatch) -> None:
