@@ -13,10 +13,12 @@ correlation length), one frame's evidence is capped at 2 nats, and a far mode
 must hold its odds for a whole correlation length. In the hybrid, the matcher
 proposes the place again after any loss, so its filter can weigh the scans
 more sharply: ``outlier_prob`` 0.1, ``max_log_lr`` 3 and
-``switch_persist_lengths`` 0.5. On the tuning worlds (100, 101; 1.5 km;
-``benchmarks/eval_hybrid.py``) this made recovery from a kidnapping 30-50 %
-faster and the first fix from an unknown start 20-40 % faster, with the same
-false-fix counts. The lane change's p95 error rose from 2.5 to 3.0 m.
+``switch_persist_lengths`` 0.5. On ten worlds no tuning used (seeds 400-409,
+1.5 km; ``benchmarks/eval_hybrid.py``) this made recovery from a kidnapping
+15-40 % faster (25 % typical) and the first fix from an unknown start 25-35 %
+faster, with no false fix. The lane change's p95 error rose from 2.8 to 3.3 m.
+With ``birth_mass`` 0.5 it recovered 3-10 % faster still, but lost the lane
+change's track on a 3 km world (412: p95 1.5 km), so ``birth_mass`` stays 0.3.
 """
 
 from __future__ import annotations
@@ -117,7 +119,7 @@ class HybridConfig(FromDictMixin):
     proposal_std_m: float = 0.5
     base_rate: float = 0.02
     lost_rate: float = 0.25
-    birth_mass: float = 0.5
+    birth_mass: float = 0.3
     agree_m: float = 2.0
     speed_tolerance: float = 1.0
     veto_trust: float = 0.6

@@ -86,7 +86,7 @@ def test_recovers_from_kidnapping_where_the_filter_alone_does_not(world) -> None
     pos, conf, _ = run(make(world), scans, odo, 10.0)
     assert np.abs(pos[20:KIDNAP_AT] - true[20:KIDNAP_AT]).max() < 1.0  # tracked first
     hybrid = recovered_after(pos, conf, true, KIDNAP_AT)
-    assert hybrid is not None and hybrid <= 25  # 21 over six generator seeds
+    assert hybrid is not None and hybrid <= 25  # 22 over six generator seeds
     pf = ParticleFilterLocalizer(
         world["map"],
         world["positions"],
@@ -115,7 +115,7 @@ def test_the_sharper_filter_inside_the_hybrid_recovers_sooner_with_no_wrong_fix(
         wrong = conf[KIDNAP_AT:] & (np.abs(pos - true)[KIDNAP_AT:] > 5.0)
         assert not wrong[3:].any(), name
     assert frames["plain evidence"] is not None and frames["hybrid"] is not None
-    assert frames["hybrid"] <= frames["plain evidence"] - 5  # 21 against 30, six seeds
+    assert frames["hybrid"] <= frames["plain evidence"] - 5  # 22 against 30, six seeds
 
 
 def test_the_hybrids_filter_defaults_survive_partial_configs(world) -> None:
