@@ -55,6 +55,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from benchlib.pf_metrics import distance_bound_m, first_confident_fix, recovery
 from pf_eval_data import QUERIES, world_frames
 
+from lgpr_common.config import config_from_dict
 from lgpr_eval.commands.compare import make_kidnapped_query
 from localizers import (
     HybridConfig,
@@ -78,9 +79,10 @@ def build(name: str, m, args: argparse.Namespace, seed: int) -> Localizer:
     rng = np.random.default_rng([seed, 23])
     pf = ParticleFilterConfig(n_particles=args.particles)
     if name == "hybrid":
-        cfg = HybridConfig.from_dict(
-            {"particle_filter": {"n_particles": args.particles}} | json.loads(args.hybrid or "{}")
-        )
+        # The user's dict updates the config nested field by nested field (a dict's ``|``
+        # would replace the whole "particle_filter" entry and drop --particles).
+        base = HybridConfig.from_dict({"particle_filter": {"n_particles": args.particles}})
+        cfg = config_from_dict(HybridConfig, json.loads(args.hybrid or "{}"), base=base)
         return HybridLocalizer(m.scans, m.s, cfg, rng=rng)
     if name == "sequence":
         return SequenceLocalizer(m.scans, m.s, "raw")

@@ -5,7 +5,7 @@ filter's and the sequence matcher's own configs; see
 :mod:`localizers.hybrid.localizer` for the model the parameters belong to.
 
 The filter inside the hybrid (:func:`hybrid_filter`) differs from the plain
-filter's defaults in three fields. The plain filter must stay right on its
+filter's defaults in four fields. The plain filter must stay right on its
 own, and it finds a lost place again only by uniform injection. So it is
 built for robustness: half of all scans may be random measurements
 (``outlier_prob`` 0.5, so a wrong place loses at most ``log 2`` nats per
@@ -19,6 +19,16 @@ more sharply: ``outlier_prob`` 0.1, ``max_log_lr`` 3 and
 faster, with no false fix. The lane change's p95 error rose from 2.8 to 3.3 m.
 With ``birth_mass`` 0.5 it recovered 3-10 % faster still, but lost the lane
 change's track on a 3 km world (412: p95 1.5 km), so ``birth_mass`` stays 0.3.
+
+Until its first fix (an unknown start) the hybrid's filter counts two
+independent looks per correlation length of driving (``looks_before_fix`` 2):
+the scans' noise is independent from scan to scan and before a fix there is
+no track to protect. From a start prior, and after the first fix, nothing
+changes. On the same ten worlds the first fix came 25-37 % sooner (mean
+frames: sun 52 against 83, rain 74 against 116, snow 102 against 136, lane
+change 34 against 48), with no false fix. Two looks throughout (also while
+tracking) lost the lane change's track on two of two worlds (400, 405: p95
+505 and 625 m).
 """
 
 from __future__ import annotations
@@ -38,6 +48,7 @@ HYBRID_FILTER: dict[str, Any] = {
     "outlier_prob": 0.1,
     "max_log_lr": 3.0,
     "switch_persist_lengths": 0.5,
+    "looks_before_fix": 2.0,
 }
 
 

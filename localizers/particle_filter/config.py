@@ -68,6 +68,18 @@ class ParticleFilterConfig(FromDictMixin):
         moved ``ds`` enters the weights with exponent ``ds / length``. 0
         (default) measures it on the map
         (:func:`localizers.particle_filter.likelihood.correlation_length_m`).
+    looks_before_fix : float
+        Independent looks at the ground one correlation length of driving
+        gives before the filter's first fix (no start prior and nothing
+        confident yet), > 0: a frame then enters the weights with exponent
+        ``looks_before_fix * ds / length``, at most 1; after the fix always
+        ``ds / length``. 1 (default) counts the scans within a correlation
+        length as one observation throughout, the conservative reading. The
+        scans' noise is independent from scan to scan, and before a fix there
+        is no track to protect (as ``informative_switch`` reads it), so the
+        hybrid counts two (:func:`localizers.hybrid.config.hybrid_filter`).
+        Two looks throughout made the hybrid lose the lane change's track on
+        two of two worlds (``benchmarks/eval_hybrid.py``, seeds 400 and 405).
     min_evidence_weight : float
         Least exponent of a frame (standstill), in (0, 1].
     lost_rate : float
@@ -244,6 +256,7 @@ class ParticleFilterConfig(FromDictMixin):
     outlier_prob: float = 0.5
     max_log_lr: float = 2.0
     correlation_length_m: float = 0.0
+    looks_before_fix: float = 1.0
     min_evidence_weight: float = 0.02
     lost_rate: float = 0.2
     lost_fast_rate: float = 0.5
@@ -405,6 +418,7 @@ _POSITIVE = (
     "mode_bin_m",
     "mode_window_m",
     "confident_std_m",
+    "looks_before_fix",
 )
 #: Float fields that must be finite and >= 0.
 _NON_NEGATIVE = (

@@ -604,8 +604,9 @@ class ParticleFilterLocalizer(Localizer):
     def _log_likelihood(self, sim: NDArray[np.float64], ds: float) -> tuple[NDArray, float]:
         """Per-particle log likelihood of one frame and the exponent it enters the weights with.
 
-        Calibrated: the frame carries ``kappa = |ds| / correlation_length_m``
-        (clipped to ``[min_evidence_weight, 1]``) independent observations.
+        Calibrated: the frame carries ``kappa = looks * |ds| / correlation_length_m``
+        (clipped to ``[min_evidence_weight, 1]``) independent observations, with
+        ``looks`` = ``looks_before_fix`` before the first fix and 1 after it.
         """
         cfg = self.config
         if cfg.likelihood == "temperature":
@@ -614,7 +615,8 @@ class ParticleFilterLocalizer(Localizer):
                 return (sim - 1.0) / cfg.temperature, 1.0
         z, _, _ = standardise_similarity(sim, self._background_similarity())
         self._z = z
-        kappa = min(1.0, max(cfg.min_evidence_weight, abs(ds) / self.correlation_length_m))
+        looks = (1.0 if self._fixed else cfg.looks_before_fix) * abs(ds) / self.correlation_length_m
+        kappa = min(1.0, max(cfg.min_evidence_weight, looks))
         m = self.snr_ref.value if cfg.reference_snr_weights else self.snr.value
         return log_likelihood(z, m, cfg.outlier_prob, cfg.max_log_lr), kappa
 

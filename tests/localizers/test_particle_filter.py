@@ -550,3 +550,25 @@ def test_every_place_is_informative_until_the_first_fix(ground, prior_map) -> No
     # state before the fix gave a minimum of 0.83-0.86 (three generator seeds)
     assert p[:first].min() > 0.95
     assert errors(est, true)[first] < 0.3
+
+
+def test_more_looks_before_the_first_fix_find_the_place_sooner(ground, prior_map) -> None:
+    """``looks_before_fix`` scales the evidence a frame carries until the first fix: from
+    the same global start and the same scans, two looks find the place sooner than one and
+    both end at the truth; from a start prior (a fix from the start) nothing changes, bit for
+    bit. The default stays one look."""
+    assert ParticleFilterConfig().looks_before_fix == 1.0
+    scans, odo, true = drive(ground, np.full(80, 0.15), start_m=20.0)
+    weights, final, first, tracked = {}, {}, {}, {}
+    for looks in (1.0, 2.0):
+        est = make_pf(prior_map, seed=9, looks_before_fix=looks).localize(scans, odo)
+        weights[looks] = np.array([e.mode_weight for e in est])
+        final[looks] = abs(est[-1].position - true[-1])
+        first[looks] = next(i for i, e in enumerate(est) if e.confident)
+        pf = make_pf(prior_map, seed=9, looks_before_fix=looks)
+        pf.set_start(np.random.default_rng(4), float(true[0]), 1.0)
+        tracked[looks] = [e.position for e in pf.localize(scans, odo)]
+    assert weights[2.0][5:20].mean() > weights[1.0][5:20].mean()  # 0.78 against 0.42
+    assert first[2.0] < first[1.0]  # 13 against 23 scans
+    assert max(final.values()) < 1.0
+    assert tracked[1.0] == tracked[2.0]
