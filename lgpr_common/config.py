@@ -69,7 +69,7 @@ def _converted(cls: type, data: Mapping[str, Any], base: Any) -> dict[str, Any]:
     for name, value in data.items():
         current = getattr(base, name) if base is not None else _field_default(fields[name])
         if isinstance(value, Mapping) and _is_config(current):
-            kwargs[name] = dataclasses.replace(current, **_converted(type(current), value, current))
+            kwargs[name] = config_from_dict(type(current), value, base=current)
         else:
             kwargs[name] = _convert(hints.get(name), value)
     return kwargs

@@ -615,8 +615,8 @@ class ParticleFilterLocalizer(Localizer):
                 return (sim - 1.0) / cfg.temperature, 1.0
         z, _, _ = standardise_similarity(sim, self._background_similarity())
         self._z = z
-        looks = (1.0 if self._fixed else cfg.looks_before_fix) * abs(ds) / self.correlation_length_m
-        kappa = min(1.0, max(cfg.min_evidence_weight, looks))
+        looks = 1.0 if self._fixed else cfg.looks_before_fix
+        kappa = min(1.0, max(cfg.min_evidence_weight, looks * abs(ds) / self.correlation_length_m))
         m = self.snr_ref.value if cfg.reference_snr_weights else self.snr.value
         return log_likelihood(z, m, cfg.outlier_prob, cfg.max_log_lr), kappa
 
