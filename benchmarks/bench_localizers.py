@@ -9,6 +9,11 @@ Figures
   over a bare float32 matrix product of the same shape, 10,000 x 10,000 frames
   of 400 values; median over 9 interleaved pairs of the per-pair ratio.
   Target: <= 1.1.
+- ``l1_matrix_speedup``: SeqSLAM's L1 difference matrix, 800 x 12,000 frames of 512
+  values (a 3 km map's block of queries): the broadcast and ``mean`` it replaced
+  over :func:`~localizers.sequence.similarity.l1_distance_matrix`, which adds the
+  same terms in numpy's pairwise order as contiguous vector steps; median of 3
+  interleaved pairs, with ``same_bits`` (the two results compared).
 - ``seq_match_10000_s``: batch (all-query) sequence matching, 10,000 x 10,000,
   dl 10, V 0.6-1.4 (step 0.1), plain top-15, with distinctness; median of 3
   passes, one thread (``seq_match_10000_s_2threads``: two). Target: < 1 s.
@@ -54,7 +59,12 @@ from localizers.sequence.fixed_point import FixedPoint, value_range
 from localizers.sequence.localizer import SequenceLocalizer
 from localizers.sequence.matching import SequenceMatchConfig, match_sequences, match_sequences_loop
 from localizers.sequence.rerank import RerankConfig
-from localizers.sequence.similarity import ncc_matrix
+from localizers.sequence.similarity import (
+    DEFAULT_MAX_BYTES,
+    _l1_broadcast,
+    l1_distance_matrix,
+    ncc_matrix,
+)
 
 
 def emit(name: str, value: float, unit: str, **context: object) -> None:
@@ -100,6 +110,33 @@ def bench_ncc(rng: np.random.Generator) -> None:
         max_ratio=round(float(ratios.max()), 4),
         shape=[n, n, dim],
         target="<= 1.1",
+    )
+
+
+def bench_l1(rng: np.random.Generator) -> None:
+    """SeqSLAM's L1 matrix: the pairwise-order vector sum against the broadcast + mean it
+    reproduces bit for bit (``_l1_broadcast`` over every query row, the code before)."""
+    n_q, n_map, dim = 800, 12_000, 512
+    q = rng.normal(size=(n_q, dim)).astype(np.float32)
+    m = rng.normal(size=(n_map, dim)).astype(np.float32)
+    out = np.empty((n_q, n_map), np.float32)
+    old, new = [], []
+    for _ in range(3):  # interleaved so that both see the same machine load
+        old.append(best_time(lambda: _l1_broadcast(q, m, DEFAULT_MAX_BYTES, out), 1))
+        new.append(best_time(lambda: l1_distance_matrix(q, m), 1))
+    same = bool(np.array_equal(l1_distance_matrix(q, m), _l1_broadcast(q, m, 2**28, out)))
+    ratios = np.array(old) / np.array(new)
+    emit(
+        "l1_matrix_speedup",
+        float(np.median(ratios)),
+        "ratio",
+        new_s=round(float(np.median(new)), 4),
+        broadcast_mean_s=round(float(np.median(old)), 4),
+        new_gelem_per_s=round(n_q * n_map * dim / float(np.median(new)) / 1e9, 3),
+        min_ratio=round(float(ratios.min()), 4),
+        max_ratio=round(float(ratios.max()), 4),
+        same_bits=same,
+        shape=[n_q, n_map, dim],
     )
 
 
@@ -255,6 +292,7 @@ def main() -> None:
     args = parser.parse_args()
     rng = np.random.default_rng(args.seed)
     bench_ncc(rng)
+    bench_l1(rng)
     bench_sequence(rng, args.quick)
     bench_floor(rng)
     bench_stream(rng)

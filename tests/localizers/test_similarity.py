@@ -130,3 +130,17 @@ def test_l1_blocks_in_cache_give_the_one_broadcast_bit_for_bit() -> None:
     for max_bytes in (4096, 1 << 16, 1 << 30):
         got = l1_distance_matrix(q, m, max_bytes=max_bytes)
         assert got.dtype == np.float32 and np.array_equal(got.view(np.uint32), one.view(np.uint32))
+
+
+@pytest.mark.parametrize("dim", [1, 7, 8, 100, 128, 129, 512, 1000])
+@pytest.mark.parametrize("n_q", [1, 15, 16, 37])
+def test_l1_matrix_is_the_broadcast_mean_bit_for_bit(dim: int, n_q: int) -> None:
+    """The vector sum follows numpy's pairwise order: the same bits as ``mean``, whatever
+    the length, the number of query rows (block and broadcast paths) and the memory cap."""
+    rng = np.random.default_rng(dim * 100 + n_q)
+    q = (rng.normal(size=(n_q, dim)) * rng.uniform(0.1, 50.0, size=(n_q, 1))).astype(np.float32)
+    m = rng.normal(size=(53, dim)).astype(np.float32)
+    ref = np.abs(q[:, None] - m[None]).mean(axis=2)
+    for max_bytes in (1024, 64 * 2**10, 2**28):
+        got = l1_distance_matrix(q, m, max_bytes=max_bytes)
+        assert got.dtype == np.float32 and np.array_equal(got, ref), max_bytes
