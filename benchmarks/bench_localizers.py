@@ -53,6 +53,8 @@ import time
 from collections.abc import Callable
 
 import numpy as np
+from benchlib.machine import machine_context
+from numpy.typing import NDArray
 
 from localizers.descriptors.catalog import get_descriptor
 from localizers.sequence.fixed_point import FixedPoint, value_range
@@ -68,8 +70,14 @@ from localizers.sequence.similarity import (
 
 
 def emit(name: str, value: float, unit: str, **context: object) -> None:
-    """Print one figure as a JSON line."""
-    record = {"name": name, "value": round(float(value), 4), "unit": unit, **context}
+    """Print one figure as a JSON line, with the machine it was measured on."""
+    record = {
+        "name": name,
+        "value": round(float(value), 4),
+        "unit": unit,
+        **machine_context(),  # CPU model, SIMD level, cores, load (the caller's win)
+        **context,
+    }
     record.update(cpus=os.cpu_count(), numpy=np.__version__)
     print(json.dumps(record))
     sys.stdout.flush()
@@ -90,24 +98,36 @@ def best_time(fn: Callable[[], object], repeats: int) -> float:
     return min(times_of(fn, repeats))
 
 
+def interleaved(
+    first: Callable[[], object], second: Callable[[], object], pairs: int
+) -> tuple[NDArray, NDArray]:
+    """Wall times [s] of ``pairs`` alternating calls of ``first`` and ``second``, so that
+    both see the same machine load."""
+    times = np.array([[best_time(first, 1), best_time(second, 1)] for _ in range(pairs)])
+    return times[:, 0], times[:, 1]
+
+
+def ratio_context(ratios: NDArray) -> dict[str, float]:
+    """The spread printed beside a median ratio."""
+    return {"min_ratio": round(float(ratios.min()), 4), "max_ratio": round(float(ratios.max()), 4)}
+
+
 def bench_ncc(rng: np.random.Generator) -> None:
     n, dim = 10_000, 400
     q = rng.normal(size=(n, dim)).astype(np.float32)
     m = rng.normal(size=(n, dim)).astype(np.float32)
     out = np.empty((n, n), np.float32)
-    gemm, ncc = [], []
-    for _ in range(9):  # interleaved so that both see the same machine load
-        gemm.append(best_time(lambda: np.matmul(q, m.T, out=out), 1))
-        ncc.append(best_time(lambda: ncc_matrix(q, m, out=out), 1))
-    ratios = np.array(ncc) / np.array(gemm)
+    gemm, ncc = interleaved(
+        lambda: np.matmul(q, m.T, out=out), lambda: ncc_matrix(q, m, out=out), 9
+    )
+    ratios = ncc / gemm
     emit(
         "ncc_vs_gemm_ratio",
         float(np.median(ratios)),
         "ratio",
         ncc_s=round(float(np.median(ncc)), 4),
         gemm_s=round(float(np.median(gemm)), 4),
-        min_ratio=round(float(ratios.min()), 4),
-        max_ratio=round(float(ratios.max()), 4),
+        **ratio_context(ratios),
         shape=[n, n, dim],
         target="<= 1.1",
     )
@@ -120,12 +140,11 @@ def bench_l1(rng: np.random.Generator) -> None:
     q = rng.normal(size=(n_q, dim)).astype(np.float32)
     m = rng.normal(size=(n_map, dim)).astype(np.float32)
     out = np.empty((n_q, n_map), np.float32)
-    old, new = [], []
-    for _ in range(3):  # interleaved so that both see the same machine load
-        old.append(best_time(lambda: _l1_broadcast(q, m, DEFAULT_MAX_BYTES, out), 1))
-        new.append(best_time(lambda: l1_distance_matrix(q, m), 1))
+    old, new = interleaved(
+        lambda: _l1_broadcast(q, m, DEFAULT_MAX_BYTES, out), lambda: l1_distance_matrix(q, m), 3
+    )
     same = bool(np.array_equal(l1_distance_matrix(q, m), _l1_broadcast(q, m, 2**28, out)))
-    ratios = np.array(old) / np.array(new)
+    ratios = old / new
     emit(
         "l1_matrix_speedup",
         float(np.median(ratios)),
@@ -133,8 +152,7 @@ def bench_l1(rng: np.random.Generator) -> None:
         new_s=round(float(np.median(new)), 4),
         broadcast_mean_s=round(float(np.median(old)), 4),
         new_gelem_per_s=round(n_q * n_map * dim / float(np.median(new)) / 1e9, 3),
-        min_ratio=round(float(ratios.min()), 4),
-        max_ratio=round(float(ratios.max()), 4),
+        **ratio_context(ratios),
         same_bits=same,
         shape=[n_q, n_map, dim],
     )

@@ -238,25 +238,27 @@ def _pairwise_abs_sum(
         half = n // 2 - (n // 2) % _LANES
         first = _pairwise_abs_sum(query_t, map_t, lo, half, acc, scratch)
         return first + _pairwise_abs_sum(query_t, map_t, lo + half, n - half, acc, scratch)
-    one = scratch[0]
     if n < _LANES:
-        total = np.zeros(one.shape, np.float32)
+        total = np.zeros(acc.shape[1:], np.float32)
         start = lo
     else:
-        lanes = _LANES
-        np.subtract(query_t[lo : lo + lanes, :, None], map_t[lo : lo + lanes, None, :], out=acc)
-        np.abs(acc, out=acc)
-        start = lo + n - n % lanes
-        for i in range(lo + lanes, start, lanes):
-            np.subtract(query_t[i : i + lanes, :, None], map_t[i : i + lanes, None, :], out=scratch)
-            np.abs(scratch, out=scratch)
-            acc += scratch
+        _abs_diff(query_t, map_t, lo, lo + _LANES, acc)
+        start = lo + n - n % _LANES
+        for i in range(lo + _LANES, start, _LANES):
+            acc += _abs_diff(query_t, map_t, i, i + _LANES, scratch)
         total = ((acc[0] + acc[1]) + (acc[2] + acc[3])) + ((acc[4] + acc[5]) + (acc[6] + acc[7]))
     for d in range(start, lo + n):
-        np.subtract(query_t[d][:, None], map_t[d][None, :], out=one)
-        np.abs(one, out=one)
-        total += one
+        total += _abs_diff(query_t, map_t, d, d + 1, scratch[:1])[0]
     return total
+
+
+def _abs_diff(
+    query_t: NDArray[np.float32], map_t: NDArray[np.float32], d0: int, d1: int, out: NDArray
+) -> NDArray[np.float32]:
+    """``|q_d - m_d|`` of terms ``d0 <= d < d1`` for every pair, into ``out``
+    ``(d1 - d0, rows, cols)``."""
+    np.subtract(query_t[d0:d1, :, None], map_t[d0:d1, None, :], out=out)
+    return np.abs(out, out=out)
 
 
 def l1_matrix(
