@@ -29,6 +29,33 @@ frames: sun 52 against 83, rain 74 against 116, snow 102 against 136, lane
 change 34 against 48), with no false fix. Two looks throughout (also while
 tracking) lost the lane change's track on two of two worlds (400, 405: p95
 505 and 625 m).
+
+A line the matcher re-proposes frame after frame is one independent vote per
+correlation length of driving or per window of ``sequence.dl`` frames,
+whichever is longer (successive windows share ``dl - 1`` frames), so the
+births' prior mass per frame is ``trust x birth_mass x min(kappa, 1 / dl)``.
+Where frames are short (``kappa`` below ``1 / dl``: 0.25-0.6 m frames against
+a 6-9 m correlation length, every test world of ``benchmarks/eval_hybrid.py``)
+this is ``kappa`` as before, bit for bit. At the paper protocol's 3.2 m frames
+(``kappa`` 0.37) a ten-frame window spans 32 m, nearly four correlation
+lengths, and the old rule gave a persistent wrong line 3.7 times its mass. On
+eight 3 km worlds no tuning used (104-106, 108, 110-113; three generator seeds
+each; the lane change started at the truth) Recall@1 (+-5 frames) rose from
+0.932 to 0.948 (worst 0.80 to 0.83), with 5 confident frames more than 5 m off
+in all 24 runs against 7. It still loses the lane change's track on some
+worlds where the plain filter does not (its sharper evidence, as well as its
+births, lets a wrong place win while the vehicle drives in an unmapped lane).
+
+``interval_scale`` (0.29) recalibrates the reported interval. Fitted on
+worlds 100 and 101 (1.5 km, the four queries, four protocols; 41,820
+confident frames, the 95th percentile of ``|error| / half-width``: 0.285).
+On the ten validation worlds 400-409 the interval covered the truth in 93.6 %
+of the confident frames on average over the 200 runs (cell means, query by
+protocol, 0.90-0.97), against 99.8-100 % unscaled. Run by run it spread from
+0.66 to 1.00 (23 % of the runs under 0.90, 16 % over 0.99): some runs carry an
+along-track bias the cloud cannot know about (world 406's lane-change run
+leads the truth by 0.18 m over its first 300 m, and every miss there is on
+that side), which one factor cannot absorb.
 """
 
 from __future__ import annotations
@@ -41,7 +68,7 @@ from lgpr_common.checks import check_int, check_positive, check_range
 from localizers.particle_filter.config import ParticleFilterConfig
 from localizers.sequence.matching import SequenceMatchConfig
 
-__all__ = ["HYBRID_FILTER", "HybridConfig", "hybrid_filter"]
+__all__ = ["HYBRID_FILTER", "INTERVAL_SCALE", "HybridConfig", "hybrid_filter"]
 
 #: Where the hybrid's filter departs from the plain filter's defaults (module docstring).
 HYBRID_FILTER: dict[str, Any] = {
@@ -50,6 +77,10 @@ HYBRID_FILTER: dict[str, Any] = {
     "switch_persist_lengths": 0.5,
     "looks_before_fix": 2.0,
 }
+
+
+#: The tracked mode's interval recalibration (module docstring; ``HybridConfig.interval_scale``).
+INTERVAL_SCALE = 0.29
 
 
 def hybrid_filter(**changes: Any) -> ParticleFilterConfig:
@@ -96,9 +127,11 @@ class HybridConfig(FromDictMixin):
         w_slow`` at 0 or the lost detector says "lost"), in [base_rate, 1].
         Between the two it follows ``1 - w_fast / w_slow``; both scale with the trust.
     birth_mass : float
-        Prior mass the particles born over one correlation length of driving
-        carry together at full trust (per frame times the trust and the
-        frame's share of a correlation length), in (0, 0.5]: how much the matcher's distinct
+        Prior mass the particles born from one independent vote of the
+        matcher carry together at full trust, in (0, 0.5]: per frame times the
+        trust and the frame's share of a vote, ``min(kappa, 1 / dl)`` (a vote
+        per correlation length of driving or per window of ``sequence.dl``
+        frames, whichever is longer). How much the matcher's distinct
         line is believed before the scans that follow confirm it. Never the
         majority: the tracked mode keeps the rest, and the estimate moves
         only after the born place has outweighed it over several frames.
@@ -121,6 +154,21 @@ class HybridConfig(FromDictMixin):
         filter then measures its particles exactly, as the plain filter does.
         ``0``, or not fewer than the descriptor's length: the exact row, shared
         with the filter (``full_rows``). >= 0.
+    interval_scale : float
+        Recalibration of the reported 95 % interval (``interval_m``) and
+        ``std_m`` of the tracked mode, about the estimate, > 0 (1: the cloud's
+        own quantiles). The filter's cloud is a tempered posterior: each
+        frame's likelihood enters to the power ``kappa`` (its share of a
+        correlation length, about 0.05), the right weight for evidence about
+        *which* place, but it leaves the cloud several times wider than the
+        estimate's error about the true place. Fitted as the 95th percentile
+        of ``|error| / half-width`` over confident frames of calibration worlds
+        (module docstring), the isotonic recalibration of Kuleshov, Fenner and
+        Ermon 2018 ("Accurate uncertainties for deep learning using calibrated
+        regression", ICML) reduced to one factor. An interval of the whole
+        cloud (the mode holds less than 95 % of the weight), ``covariance``
+        (the cloud's second moment about the estimate, every mode included)
+        and ``confident`` are not changed.
     """
 
     particle_filter: ParticleFilterConfig = field(default_factory=hybrid_filter)
@@ -135,6 +183,7 @@ class HybridConfig(FromDictMixin):
     speed_tolerance: float = 1.0
     veto_trust: float = 0.6
     row_dim: int = 256
+    interval_scale: float = INTERVAL_SCALE
 
     def __post_init__(self) -> None:
         if not isinstance(self.particle_filter, ParticleFilterConfig):
@@ -165,3 +214,4 @@ class HybridConfig(FromDictMixin):
         check_positive("speed_tolerance", self.speed_tolerance)
         check_range("veto_trust", self.veto_trust, 0.0, 1.0)
         check_int("row_dim", self.row_dim, lo=0)
+        check_positive("interval_scale", self.interval_scale)

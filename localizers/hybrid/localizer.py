@@ -45,9 +45,12 @@ Per frame
 
 No teleport
     Born particles join after this frame's estimate and carry together the
-    prior mass ``trust x birth_mass x kappa`` (``kappa``: the frame's share of
-    a correlation length, as for the scans' evidence: successive windows
-    share most of their frames), never the majority, and start "informative"
+    prior mass ``trust x birth_mass x min(kappa, 1 / dl)`` (the frame's share
+    of one independent vote: a line re-proposed frame after frame renews its
+    evidence once per correlation length of driving, ``kappa`` = ``|ds| /
+    correlation_length_m`` per frame, and once per window of ``dl`` frames,
+    since successive windows share ``dl - 1`` frames; whichever is longer),
+    never the majority, and start "informative"
     (:mod:`localizers.particle_filter.informative`: judged at the full rate,
     so a wrong line cannot explain its mismatch away); the filter's uniformly
     injected particles keep their share of the kidnap hypothesis
@@ -89,7 +92,7 @@ from localizers.hybrid.proposals import birth_rate, distinct_lines, line_weights
 from localizers.particle_filter.births import Births
 from localizers.particle_filter.config import Prior
 from localizers.particle_filter.estimate import ParticleEstimate
-from localizers.particle_filter.filter import ParticleFilterLocalizer
+from localizers.particle_filter.filter import MODE_INTERVAL_WEIGHT, ParticleFilterLocalizer
 from localizers.particle_filter.informative import INFORMATIVE_START
 from localizers.particle_filter.inputs import require_odometry, unusable
 from localizers.sequence.matching import StreamingSequenceMatcher, check_geometry
@@ -235,8 +238,31 @@ class HybridLocalizer(Localizer):
             born = 0.0
         diagnostics = est.diagnostics | self._diag | {"born": born}
         return dataclasses.replace(
-            est, confident=est.confident and not self._veto, diagnostics=diagnostics
+            est,
+            confident=est.confident and not self._veto,
+            diagnostics=diagnostics,
+            **self._recalibrated(est),
         )
+
+    def _recalibrated(self, est: ParticleEstimate) -> dict[str, object]:
+        """The tracked mode's 95 % interval and std scaled by ``interval_scale`` about the
+        estimate (:class:`~localizers.hybrid.config.HybridConfig`); a whole-cloud interval
+        (the mode holds less than 95 % of the weight) is left as it is."""
+        scale = self.config.interval_scale
+        if scale == 1.0 or est.mode_weight < MODE_INTERVAL_WEIGHT:
+            return {}
+        lo, hi = est.interval_m
+        p = est.position
+        return {
+            "interval_m": (p + scale * (lo - p), p + scale * (hi - p)),
+            "std_m": scale * est.std_m,
+        }
+
+    def _vote_share(self) -> float:
+        """This frame's share of one independent proposal: ``min(kappa, 1 / dl)``, with
+        ``kappa = |ds| / correlation_length_m`` (at most 1)."""
+        kappa = min(1.0, abs(self._ds) / self.filter.correlation_length_m)
+        return min(kappa, 1.0 / self.config.sequence.dl)
 
     def _push(self, row: NDArray, live: bool) -> tuple[NDArray, NDArray, NDArray, float]:
         self._window_ds.append(abs(self._ds))
@@ -271,11 +297,11 @@ class HybridLocalizer(Localizer):
             return None
         weights = line_weights(scores[lines[keep]], float(scores.min()))
         std = math.hypot(cfg.proposal_std_m, 0.5 * self._spacing_m)
-        # The mass is spread over a correlation length of driving, like the scans'
-        # evidence: successive windows share most of their frames, so a line
-        # repeated frame after frame is not that many independent votes.
-        kappa = min(1.0, abs(self._ds) / self.filter.correlation_length_m)
-        mass = max(trust * cfg.birth_mass * kappa, 1e-12)
+        # A line re-proposed frame after frame is not that many independent votes:
+        # successive windows share dl - 1 of their dl frames, and the scans renew
+        # once per correlation length. So one vote per window or per correlation
+        # length, whichever is longer: the frame's share is min(kappa, 1 / dl).
+        mass = max(trust * cfg.birth_mass * self._vote_share(), 1e-12)
         # Proposed because its scans matched distinctly: judged at the full rate
         # (a wrong line cannot explain its mismatch away as "uninformative").
         return Births(

@@ -117,10 +117,17 @@ from localizers.particle_filter.modes import Mode, ModeTracker, heaviest_bins, w
 from localizers.particle_filter.resampling import RESAMPLERS
 from localizers.sequence.similarity import standardise
 
-__all__ = ["ParticleEstimate", "ParticleFilterConfig", "ParticleFilterLocalizer", "Prior"]
+__all__ = [
+    "MODE_INTERVAL_WEIGHT",
+    "ParticleEstimate",
+    "ParticleFilterConfig",
+    "ParticleFilterLocalizer",
+    "Prior",
+]
 
-#: Fraction of the weight the tracked mode must hold for its own interval to be reported.
-_MODE_INTERVAL_WEIGHT = 0.95
+#: Fraction of the weight the tracked mode must hold for its own interval to be reported
+#: (else the whole cloud's; the hybrid rescales only the mode's).
+MODE_INTERVAL_WEIGHT = 0.95
 
 
 class ParticleFilterLocalizer(Localizer):
@@ -786,7 +793,7 @@ class ParticleFilterLocalizer(Localizer):
         else:
             lateral = None
             cov = np.array([[np.dot(w, ds_all * ds_all)]])
-        if mode.weight >= _MODE_INTERVAL_WEIGHT:
+        if mode.weight >= MODE_INTERVAL_WEIGHT:
             lo, hi = weighted_quantiles(s[near], w[near], np.array([0.025, 0.975]))
         else:
             lo, hi = weighted_quantiles(s, w, np.array([0.025, 0.975]))

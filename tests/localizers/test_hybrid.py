@@ -86,7 +86,7 @@ def test_recovers_from_kidnapping_where_the_filter_alone_does_not(world) -> None
     pos, conf, _ = run(make(world), scans, odo, 10.0)
     assert np.abs(pos[20:KIDNAP_AT] - true[20:KIDNAP_AT]).max() < 1.0  # tracked first
     hybrid = recovered_after(pos, conf, true, KIDNAP_AT)
-    assert hybrid is not None and hybrid <= 25  # 22 over six generator seeds
+    assert hybrid is not None and hybrid <= 25  # 23 over six generator seeds
     pf = ParticleFilterLocalizer(
         world["map"],
         world["positions"],
@@ -115,7 +115,31 @@ def test_the_sharper_filter_inside_the_hybrid_recovers_sooner_with_no_wrong_fix(
         wrong = conf[KIDNAP_AT:] & (np.abs(pos - true)[KIDNAP_AT:] > 5.0)
         assert not wrong[3:].any(), name
     assert frames["plain evidence"] is not None and frames["hybrid"] is not None
-    assert frames["hybrid"] <= frames["plain evidence"] - 5  # 22 against 30, six seeds
+    assert frames["hybrid"] <= frames["plain evidence"] - 5  # 23 against 30, six seeds
+
+
+def test_interval_scale_rescales_only_the_tracked_modes_interval(world) -> None:
+    """Same run, same bits but the interval: the mode's interval and std scale about the
+    estimate; a whole-cloud interval (the mode under 95 % of the weight) does not."""
+    scans, odo, _ = kidnapped(world)
+    _, _, one = run(make(world, interval_scale=1.0), scans, odo, 10.0)
+    _, _, half = run(make(world, interval_scale=0.5), scans, odo, 10.0)
+    scaled = 0
+    for a, b in zip(one, half, strict=True):
+        assert (a.position, a.confident, a.covariance.tolist()) == (
+            b.position,
+            b.confident,
+            b.covariance.tolist(),
+        )
+        (lo1, hi1), (lo2, hi2), p = a.interval_m, b.interval_m, a.position
+        if a.mode_weight >= 0.95:
+            scaled += 1
+            assert (lo2 - p, hi2 - p, b.std_m) == pytest.approx(
+                (0.5 * (lo1 - p), 0.5 * (hi1 - p), 0.5 * a.std_m)
+            )
+        else:
+            assert (lo2, hi2, b.std_m) == (lo1, hi1, a.std_m)
+    assert 0 < scaled < len(one)  # both kinds of frame occur on this run
 
 
 def test_the_hybrids_filter_defaults_survive_partial_configs(world) -> None:
@@ -179,6 +203,43 @@ def test_a_persistently_wrong_candidate_does_not_win_against_the_scans(world, mo
     pos, _, est = run(hyb, scans, odo, 10.0)
     assert max(e.diagnostics["born"] for e in est) > 0.01
     assert np.abs(pos - true)[20:].max() < 1.0
+
+
+@pytest.mark.parametrize("step_m", [0.1, 0.4])  # kappa = ds / L below and above 1 / dl
+def test_a_repeated_line_votes_once_per_window_or_correlation_length(
+    world, monkeypatch, step_m: float
+) -> None:
+    """A line re-proposed every frame adds ``trust x birth_mass x min(kappa, 1 / dl)``
+    per frame: one vote per correlation length of driving or per window, the longer."""
+    n = 60
+    rng = np.random.default_rng(13)
+    true = 10.0 + step_m * np.arange(n)
+    scans = world["scans"][np.searchsorted(world["grid"], true)]
+    scans = (scans + 0.6 * rng.standard_normal(scans.shape)).astype(np.float32)
+    odo = np.zeros((n, 2))
+    odo[1:, 0] = step_m
+    hyb = make(world)
+    push, inject = hyb.matcher.push, hyb.filter._resample_and_inject
+    positions, masses = world["positions"], []
+
+    def lying_push(row):  # every frame: a distinct line 30 m ahead, moving with the truth
+        idx, scores, speeds, _ = push(row)
+        j = int(np.searchsorted(positions, true[hyb.matcher.count - 1] + 30.0))
+        idx = j + 10 * np.arange(len(idx))
+        return idx, np.sort(scores)[::-1], np.full_like(speeds, step_m / MAP_STEP_M), 0.9
+
+    def recording_inject(births=None):
+        if births is not None:
+            masses.append(births.mass)
+        inject(births)
+
+    monkeypatch.setattr(hyb.matcher, "push", lying_push)
+    monkeypatch.setattr(hyb.filter, "_resample_and_inject", recording_inject)
+    run(hyb, scans, odo, 10.0)
+    kappa = step_m / hyb.filter.correlation_length_m
+    share = min(kappa, 1.0 / hyb.config.sequence.dl)
+    assert len(masses) > 20
+    assert masses == pytest.approx([0.9 * hyb.config.birth_mass * share] * len(masses))
 
 
 def test_one_similarity_row_per_frame_shared_with_the_matcher(world, monkeypatch) -> None:
@@ -318,6 +379,7 @@ def test_births_are_validated(kwargs: dict, match: str) -> None:
         ({"birth_mass": 0.0}, r"birth_mass must lie in \(0, 0.5\]"),
         ({"agree_m": 0.0}, r"agree_m \[m\] must be finite and > 0"),
         ({"veto_trust": -0.1}, "veto_trust"),
+        ({"interval_scale": 0.0}, "interval_scale must be finite and > 0"),
         ({"particle_filter": ParticleFilterConfig(mode="2d")}, "particle_filter.mode must be '1d'"),
         ({"sequence": SequenceMatchConfig(causal=False)}, "sequence.causal must be True"),
     ],
