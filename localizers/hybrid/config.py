@@ -48,7 +48,9 @@ births, lets a wrong place win while the vehicle drives in an unmapped lane).
 
 ``interval_scale`` (0.29) recalibrates the reported interval. Fitted on
 worlds 100 and 101 (1.5 km, the four queries, four protocols; 41,820
-confident frames, the 95th percentile of ``|error| / half-width``: 0.285).
+confident frames, the 95th percentile of ``|error|`` over the distance from
+the estimate to the interval's end on the truth's side: 0.285;
+``benchmarks/fit_interval_scale.py --seeds 100 101 --length 1500``).
 On the ten validation worlds 400-409 the interval covered the truth in 93.6 %
 of the confident frames on average over the 200 runs (cell means, query by
 protocol, 0.90-0.97), against 99.8-100 % unscaled. Run by run it spread from
@@ -155,20 +157,22 @@ class HybridConfig(FromDictMixin):
         ``0``, or not fewer than the descriptor's length: the exact row, shared
         with the filter (``full_rows``). >= 0.
     interval_scale : float
-        Recalibration of the reported 95 % interval (``interval_m``) and
-        ``std_m`` of the tracked mode, about the estimate, > 0 (1: the cloud's
-        own quantiles). The filter's cloud is a tempered posterior: each
+        Recalibration of the tracked mode's reported ``std_m`` and 95 %
+        interval (``interval_m``, each end's distance from the estimate), > 0
+        (1: the cloud's own spread and quantiles). The filter's cloud is a tempered posterior: each
         frame's likelihood enters to the power ``kappa`` (its share of a
         correlation length, about 0.05), the right weight for evidence about
         *which* place, but it leaves the cloud several times wider than the
         estimate's error about the true place. Fitted as the 95th percentile
-        of ``|error| / half-width`` over confident frames of calibration worlds
+        of ``|error|`` over the distance from the estimate to the interval's end
+        on the truth's side, over confident frames of calibration worlds
         (module docstring), the isotonic recalibration of Kuleshov, Fenner and
         Ermon 2018 ("Accurate uncertainties for deep learning using calibrated
-        regression", ICML) reduced to one factor. An interval of the whole
-        cloud (the mode holds less than 95 % of the weight), ``covariance``
-        (the cloud's second moment about the estimate, every mode included)
-        and ``confident`` are not changed.
+        regression", ICML) reduced to one factor
+        (``benchmarks/fit_interval_scale.py``). An interval of the whole cloud
+        (the mode holds less than 95 % of the weight), ``covariance`` (the
+        cloud's second moment about the estimate, every mode included),
+        ``confident`` and the ``"mean"`` estimator's figures are not changed.
     """
 
     particle_filter: ParticleFilterConfig = field(default_factory=hybrid_filter)

@@ -32,7 +32,8 @@ Per frame
        it is the exact row, computed once and shared with the filter
        (``full_rows``), which then reads every particle's similarity from it.
     3. The filter weighs, estimates and reports (its tracked mode, interval,
-       ``confident``), exactly as the plain filter.
+       ``confident``), exactly as the plain filter; the hybrid then rescales
+       the tracked mode's ``std_m`` and interval (``config.interval_scale``).
     4. Proposal (:mod:`localizers.hybrid.proposals`): if the window is full,
        the trust at least ``min_trust``, and the best line ends more than
        ``agree_m`` from the estimate at a speed the odometry confirms, the
@@ -245,18 +246,19 @@ class HybridLocalizer(Localizer):
         )
 
     def _recalibrated(self, est: ParticleEstimate) -> dict[str, object]:
-        """The tracked mode's 95 % interval and std scaled by ``interval_scale`` about the
-        estimate (:class:`~localizers.hybrid.config.HybridConfig`); a whole-cloud interval
-        (the mode holds less than 95 % of the weight) is left as it is."""
+        """The tracked mode's std, and its 95 % interval, scaled by ``interval_scale`` about
+        the estimate (:class:`~localizers.hybrid.config.HybridConfig`). A whole-cloud
+        interval (the mode holds less than 95 % of the weight) is left as it is, and so is
+        everything with the ``"mean"`` estimator (its "mode" is the whole cloud)."""
         scale = self.config.interval_scale
-        if scale == 1.0 or est.mode_weight < MODE_INTERVAL_WEIGHT:
-            return {}
-        lo, hi = est.interval_m
-        p = est.position
-        return {
-            "interval_m": (p + scale * (lo - p), p + scale * (hi - p)),
-            "std_m": scale * est.std_m,
-        }
+        if scale == 1.0 or self.config.particle_filter.estimator != "mode":
+            return {}  # (1.0: the filter's own bits, not p + 1.0 (lo - p))
+        out: dict[str, object] = {"std_m": scale * est.std_m}
+        if est.mode_weight >= MODE_INTERVAL_WEIGHT:
+            lo, hi = est.interval_m
+            p = est.position
+            out["interval_m"] = (p + scale * (lo - p), p + scale * (hi - p))
+        return out
 
     def _vote_share(self) -> float:
         """This frame's share of one independent proposal: ``min(kappa, 1 / dl)``, with

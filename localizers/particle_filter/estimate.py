@@ -23,6 +23,8 @@ class ParticleEstimate(Estimate):
     interval_m : tuple[float, float]
         95 % interval of the along-track position [m]: of the tracked mode when
         it holds at least 95 % of the weight, of the whole cloud otherwise.
+        The hybrid rescales the tracked mode's ``std_m`` and interval about the
+        estimate (``HybridConfig.interval_scale``).
     scan_rejected : str | None
         Why the scan was not used (``"non-finite"``, ``"constant"``), else ``None``.
         A rejected scan does not change the belief beyond the odometry motion.

@@ -13,6 +13,7 @@ from lgpr_common import ConfigError, ConfigTypeError, UnknownNameError
 from localizers import HybridConfig, HybridLocalizer, ParticleFilterConfig, ParticleFilterLocalizer
 from localizers.hybrid.config import HYBRID_FILTER, hybrid_filter
 from localizers.particle_filter.births import Births, prior_log_weights
+from localizers.particle_filter.filter import MODE_INTERVAL_WEIGHT
 from localizers.particle_filter.measurement import MapMatcher, fit_projection
 from localizers.registry import LocalizerSettings, build_localizer
 from localizers.sequence.matching import SequenceMatchConfig
@@ -119,27 +120,34 @@ def test_the_sharper_filter_inside_the_hybrid_recovers_sooner_with_no_wrong_fix(
 
 
 def test_interval_scale_rescales_only_the_tracked_modes_interval(world) -> None:
-    """Same run, same bits but the interval: the mode's interval and std scale about the
-    estimate; a whole-cloud interval (the mode under 95 % of the weight) does not."""
+    """Same run, same bits but the spread: ``std_m`` and the mode's interval scale about
+    the estimate; a whole-cloud interval (the mode under 95 % of the weight) does not."""
     scans, odo, _ = kidnapped(world)
     _, _, one = run(make(world, interval_scale=1.0), scans, odo, 10.0)
     _, _, half = run(make(world, interval_scale=0.5), scans, odo, 10.0)
     scaled = 0
     for a, b in zip(one, half, strict=True):
-        assert (a.position, a.confident, a.covariance.tolist()) == (
-            b.position,
-            b.confident,
-            b.covariance.tolist(),
-        )
+        for field in ("index", "position", "confident", "mode_weight", "diagnostics"):
+            assert getattr(a, field) == getattr(b, field), field
+        assert np.array_equal(a.candidates, b.candidates)
+        assert np.array_equal(a.covariance, b.covariance)
+        assert b.std_m == pytest.approx(0.5 * a.std_m)
         (lo1, hi1), (lo2, hi2), p = a.interval_m, b.interval_m, a.position
-        if a.mode_weight >= 0.95:
+        if a.mode_weight >= MODE_INTERVAL_WEIGHT:
             scaled += 1
-            assert (lo2 - p, hi2 - p, b.std_m) == pytest.approx(
-                (0.5 * (lo1 - p), 0.5 * (hi1 - p), 0.5 * a.std_m)
-            )
+            assert (lo2 - p, hi2 - p) == pytest.approx((0.5 * (lo1 - p), 0.5 * (hi1 - p)))
         else:
-            assert (lo2, hi2, b.std_m) == (lo1, hi1, a.std_m)
+            assert (lo2, hi2) == (lo1, hi1)
     assert 0 < scaled < len(one)  # both kinds of frame occur on this run
+    # The "mean" estimator's "mode" is the whole cloud: nothing is rescaled.
+    mean_filter = hybrid_filter(n_particles=N_PARTICLES, estimator="mean")
+    spreads = []
+    for scale in (1.0, 0.5):
+        cfg = HybridConfig(particle_filter=mean_filter, interval_scale=scale)
+        loc = HybridLocalizer(world["map"], world["positions"], cfg, rng=np.random.default_rng(3))
+        _, _, est = run(loc, scans[:60], odo[:60], 10.0)
+        spreads.append([(e.interval_m, e.std_m) for e in est])
+    assert spreads[0] == spreads[1]
 
 
 def test_the_hybrids_filter_defaults_survive_partial_configs(world) -> None:
