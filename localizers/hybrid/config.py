@@ -40,7 +40,7 @@ this is ``kappa`` as before, bit for bit. At the paper protocol's 3.2 m frames
 (``kappa`` 0.37) a ten-frame window spans 32 m, nearly four correlation
 lengths, and the old rule gave a persistent wrong line 3.7 times its mass. On
 eight 3 km worlds no tuning used (104-106, 108, 110-113; three generator seeds
-each; the lane change started at the truth) Recall@1 (+-5 frames) rose from
+each; the lane change from an unknown start, as in the benchmark) Recall@1 (+-5 frames) rose from
 0.932 to 0.948 (worst 0.80 to 0.83), with 5 confident frames more than 5 m off
 in all 24 runs against 7. It still loses the lane change's track on some
 worlds where the plain filter does not (its sharper evidence, as well as its
