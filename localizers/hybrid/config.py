@@ -42,9 +42,11 @@ lengths, and the old rule gave a persistent wrong line 3.7 times its mass. On
 eight 3 km worlds no tuning used (104-106, 108, 110-113; three generator seeds
 each; the lane change from an unknown start, as in the benchmark) Recall@1 (+-5 frames) rose from
 0.932 to 0.948 (worst 0.80 to 0.83), with 5 confident frames more than 5 m off
-in all 24 runs against 7. It still loses the lane change's track on some
-worlds where the plain filter does not (its sharper evidence, as well as its
-births, lets a wrong place win while the vehicle drives in an unmapped lane).
+in all 24 runs against 7; the plain filter, same runs: 0.948 (worst 0.85).
+It still loses the lane change's track on some worlds where the plain filter
+does not (benchmark seeds 0-2, three runs each: 0.852 against 0.988): its
+sharper evidence, as well as its births, lets a wrong place win while the
+vehicle drives in an unmapped lane.
 
 ``interval_scale`` (0.29) recalibrates the reported interval. Fitted on
 worlds 100 and 101 (1.5 km, the four queries, four protocols; 41,820
