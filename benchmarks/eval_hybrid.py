@@ -46,6 +46,7 @@ import json
 import sys
 import time
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 from tqdm import tqdm
@@ -168,6 +169,29 @@ def kidnap_plan(protocol: str, s: np.ndarray, length_m: float) -> tuple[int, int
     return at, int(np.searchsorted(s, s[at] - min(1000.0, 0.6 * length_m)))
 
 
+class ProtocolRun(NamedTuple):
+    """A query as a protocol feeds it: scans, odometry and true positions [m] (after the
+    jump, if any), the jump's frame and size [m], and the start prior's centre [m]
+    (``None``: unknown start)."""
+
+    scans: np.ndarray
+    odometry: np.ndarray
+    true: np.ndarray
+    at: int
+    jump_m: float
+    start_m: float | None
+
+
+def protocol_run(protocol: str, q, length_m: float) -> ProtocolRun:
+    """Query frames ``q`` under ``protocol`` (:data:`PROTOCOLS`) on a road of ``length_m``."""
+    start = float(q.s[0]) if protocol != "unknown" else None
+    if not protocol.startswith("kidnap"):
+        return ProtocolRun(q.scans, q.odometry, q.s, 0, 0.0, start)
+    at, to = kidnap_plan(protocol, q.s, length_m)
+    k = make_kidnapped_query(q.scans, q.odometry, q.s, at, to)
+    return ProtocolRun(k.scans, k.odometry, k.true_positions, at, k.jump_m, start)
+
+
 def evaluate_world(seed: int, args: argparse.Namespace) -> list[dict]:
     data = world_frames(seed, length_m=args.length, cache_dir=args.cache)
     rows = []
@@ -179,12 +203,7 @@ def evaluate_world(seed: int, args: argparse.Namespace) -> list[dict]:
             q = data[query]
             for pi, protocol in enumerate(args.protocols):
                 rng = np.random.default_rng([seed, qi, pi, 23])
-                scans, odo, true, at, jump = q.scans, q.odometry, q.s, 0, 0.0
-                start = float(q.s[0]) if protocol != "unknown" else None
-                if protocol.startswith("kidnap"):
-                    at, to = kidnap_plan(protocol, q.s, args.length)
-                    k = make_kidnapped_query(q.scans, q.odometry, q.s, at, to)
-                    scans, odo, true, jump = k.scans, k.odometry, k.true_positions, k.jump_m
+                scans, odo, true, at, jump, start = protocol_run(protocol, q, args.length)
                 t0 = time.perf_counter()
                 res = run(loc, scans, odo, start, rng)
                 row = {

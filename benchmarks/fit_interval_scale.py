@@ -31,10 +31,9 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from eval_hybrid import kidnap_plan, run
+from eval_hybrid import protocol_run, run
 from pf_eval_data import QUERIES, world_frames
 
-from lgpr_eval.commands.compare import make_kidnapped_query
 from localizers import HybridConfig, HybridLocalizer
 
 #: (index, name) of the protocols, the index as eval_hybrid's generator key.
@@ -67,14 +66,11 @@ def main() -> None:
         for qi, query in enumerate(QUERIES):
             q = data[query]
             for pi, protocol in PROTOCOLS:
-                scans, odo, true = q.scans, q.odometry, q.s
-                if protocol.startswith("kidnap"):
-                    at, to = kidnap_plan(protocol, q.s, args.length)
-                    k = make_kidnapped_query(q.scans, q.odometry, q.s, at, to)
-                    scans, odo, true = k.scans, k.odometry, k.true_positions
-                start = None if protocol == "unknown" else float(q.s[0])
-                res = run(loc, scans, odo, start, np.random.default_rng([seed, qi, pi, 23]))
-                ratio = side_ratio(res, true)[res["confident"]]
+                p = protocol_run(protocol, q, args.length)
+                res = run(
+                    loc, p.scans, p.odometry, p.start_m, np.random.default_rng([seed, qi, pi, 23])
+                )
+                ratio = side_ratio(res, p.true)[res["confident"]]
                 pooled.append(ratio)
                 runs.append({"seed": seed, "query": query, "protocol": protocol, "ratio": ratio})
     allr = np.concatenate(pooled)

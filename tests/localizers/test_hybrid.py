@@ -194,20 +194,24 @@ def test_one_wrong_distinct_candidate_never_moves_the_estimate(world, monkeypatc
     assert conf[100:].all()
 
 
+def line_ahead(hyb: HybridLocalizer, positions: NDArray, true: NDArray, speed: float):
+    """A matcher ``push`` that lies every frame: a distinct line (trust 0.9) 30 m ahead of
+    the truth, moving with it at ``speed`` map frames per query frame."""
+    push = hyb.matcher.push
+
+    def lying_push(row):
+        idx, scores, speeds, _ = push(row)
+        j = int(np.searchsorted(positions, true[hyb.matcher.count - 1] + 30.0))
+        idx = j + 10 * np.arange(len(idx))
+        return idx, np.sort(scores)[::-1], np.full_like(speeds, speed), 0.9
+
+    return lying_push
+
+
 def test_a_persistently_wrong_candidate_does_not_win_against_the_scans(world, monkeypatch) -> None:
     scans, odo, true = drive(world, 10.0, 140, seed=5)
     hyb = make(world)
-    push = hyb.matcher.push
-    positions = world["positions"]
-
-    def lying_push(row):  # every frame: a distinct line 30 m ahead, moving with the truth
-        idx, scores, speeds, _ = push(row)
-        frame = hyb.matcher.count - 1
-        j = int(np.searchsorted(positions, true[frame] + 30.0))
-        idx = j + 10 * np.arange(len(idx))
-        return idx, np.sort(scores)[::-1], np.full_like(speeds, 1.0), 0.9
-
-    monkeypatch.setattr(hyb.matcher, "push", lying_push)
+    monkeypatch.setattr(hyb.matcher, "push", line_ahead(hyb, world["positions"], true, 1.0))
     pos, _, est = run(hyb, scans, odo, 10.0)
     assert max(e.diagnostics["born"] for e in est) > 0.01
     assert np.abs(pos - true)[20:].max() < 1.0
@@ -227,14 +231,8 @@ def test_a_repeated_line_votes_once_per_window_or_correlation_length(
     odo = np.zeros((n, 2))
     odo[1:, 0] = step_m
     hyb = make(world)
-    push, inject = hyb.matcher.push, hyb.filter._resample_and_inject
-    positions, masses = world["positions"], []
-
-    def lying_push(row):  # every frame: a distinct line 30 m ahead, moving with the truth
-        idx, scores, speeds, _ = push(row)
-        j = int(np.searchsorted(positions, true[hyb.matcher.count - 1] + 30.0))
-        idx = j + 10 * np.arange(len(idx))
-        return idx, np.sort(scores)[::-1], np.full_like(speeds, step_m / MAP_STEP_M), 0.9
+    inject, masses = hyb.filter._resample_and_inject, []
+    lying_push = line_ahead(hyb, world["positions"], true, step_m / MAP_STEP_M)
 
     def recording_inject(births=None):
         if births is not None:
